@@ -15,10 +15,6 @@ from .lagrange import Equations
 GENERATOR = "python -m derive (rotplate)"
 
 
-def _kernel_json(k):
-    return [_kernel_json(x) if isinstance(x, tuple) else x for x in k]
-
-
 def _label(eqs: Equations, k: tuple) -> str:
     from .lagrange import _kernel_label
     return _kernel_label(eqs.structure, k)
@@ -29,7 +25,7 @@ def to_data(eqs: Equations) -> dict:
     tensors = {}
     for name, t in eqs.tensors.items():
         tensors[name] = {
-            "F": _kernel_json(t.F), "G": _kernel_json(t.G),
+            "F": K.kernel_to_json(t.F), "G": K.kernel_to_json(t.G),
             "F_name": _label(eqs, t.F), "G_name": _label(eqs, t.G),
             "rank": t.rank, "rank_F": K.rank(t.F), "rank_G": K.rank(t.G),
             "storage": "dense" if t.rank <= 2 else "factors",
@@ -55,7 +51,3 @@ def to_data(eqs: Equations) -> dict:
         "tensors": tensors,
         "records": records,
     }
-
-
-def kernel_from_json(k) -> tuple:
-    return tuple(kernel_from_json(x) if isinstance(x, list) else x for x in k)

@@ -28,6 +28,16 @@ from . import basis as B
 PSI = ("psi",)
 
 
+def kernel_to_json(k) -> list:
+    """A kernel as nested lists (JSON has no tuples)."""
+    return [kernel_to_json(x) if isinstance(x, tuple) else x for x in k]
+
+
+def kernel_from_json(k) -> tuple:
+    """Inverse of :func:`kernel_to_json`."""
+    return tuple(kernel_from_json(x) if isinstance(x, list) else x for x in k)
+
+
 def d(var: str, k: tuple) -> tuple:
     return ("d", var, k)
 

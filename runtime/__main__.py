@@ -111,7 +111,8 @@ def cmd_explain(args) -> int:
 
 
 def cmd_modes(args) -> int:
-    from .modal import modal, write_modal_outputs
+    from .modal import modal
+    from .modal_output import write_modal_outputs
 
     scene = load_scene(args.scene, kind="modal", command="`modes`")
     out = _out_dir(scene, args.out)

@@ -129,7 +129,7 @@ def _stability_panel(ax, report, runs):
     lad = report.ladder
     nx, ny = lad.sweep_modes
     order = "hoc" if "hoc" in lad.orders else lad.orders[-1]
-    from .cost import STABILITY
+    from .ladder import STABILITY
     for method in lad.methods:
         rs = sorted([r for r in runs if r.config.order == order and r.config.method == method
                      and r.status in ("ok", "diverged") and r.nfev], key=lambda r: r.config.rtol)

@@ -192,9 +192,9 @@ def default_nodal_plan(result, max_panels: int = 8) -> dict[int, list[float]]:
 
 def write_plots(result, out_dir, nodal: dict | None = None, writer=None) -> dict:
     """Write loci.png, loci_tracked.png and the nodal-line PNGs; returns {name: path}.
-    ``writer(path, bytes)`` writes a file (default: atomic write of runtime.modal)."""
+    ``writer(path, bytes)`` writes a file (default: ``runtime.files.write_bytes``)."""
     if writer is None:
-        from .modal import _atomic_write as writer
+        from .files import write_bytes as writer
     out = Path(out_dir)
     written = {}
 

@@ -21,7 +21,7 @@ import numpy as np
 from derive import basis as B
 from derive import coefficients as C
 from derive.effects import effects_of_order
-from derive.export import kernel_from_json
+from derive.kernels import kernel_from_json
 
 from . import build as _build
 from .scene import Hub

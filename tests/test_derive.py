@@ -15,7 +15,7 @@ from numpy.polynomial.legendre import leggauss
 
 from derive import coefficients as C
 from derive import kernels as K
-from derive.export import kernel_from_json
+from derive.kernels import kernel_from_json
 
 ROOT = Path(__file__).resolve().parent.parent
 EQS = json.loads((ROOT / "generated" / "plate_equations.json").read_text())

@@ -21,8 +21,8 @@ import runtime  # noqa: F401  (pins BLAS threads)
 from runtime.linear import dimensionless_model, linear_model
 from runtime.modal import (ModalProblem, StandardPencil, convergence_table, evaluate_w,
                            lowest_eigenpairs, lowest_eigenpairs_numpy, modal, modal_dimensional,
-                           modal_problem, modal_sweep, naive_eigenvalues, reference_eigenvalues,
-                           write_modal_outputs)
+                           modal_problem, modal_sweep, naive_eigenvalues, reference_eigenvalues)
+from runtime.modal_output import write_modal_outputs
 from runtime.build import build_csrc
 from runtime.model import tip_shape
 from runtime.scene import load_scene, scene_from_dict

@@ -1,0 +1,351 @@
+"""The report of a cost study: advice, cost scaling, tables, CSV/JSON files (:mod:`runtime.cost`)."""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import os
+import platform
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from derive.effects import ORDERS
+
+from .scene import Scene
+from .threads import usable_cores
+
+
+from .ladder import _ROLES, ALL_METHODS, CSV_COLUMNS, OUTPUTS, Config, Ladder, Run, _simulate, configure, errors
+
+__all__ = ["Advice", "Scaling", "CostReport", "machine_info"]
+
+
+@dataclass
+class Advice:
+    """The cheapest configuration meeting ``tolerance`` on ``output``."""
+
+    tolerance: float
+    output: str
+    run: Run | None
+    reference: Run
+    uncertainty: float
+    verified_error: float = float("nan")
+    verified: bool | None = None
+    message: str = ""
+    clock: str = "wall"
+
+    @property
+    def config(self) -> Config | None:
+        return self.run.config if self.run else None
+
+    @property
+    def error(self) -> float:
+        return self.run.error(self.output) if self.run else float("nan")
+
+    @property
+    def time(self) -> float:
+        return self.run.time(self.clock) if self.run else float("nan")
+
+    @property
+    def speedup(self) -> float:
+        if not self.run or not self.time > 0:
+            return float("nan")
+        return self.reference.time(self.clock) / self.time
+
+    def as_dict(self) -> dict:
+        return {"tolerance": self.tolerance, "output": self.output,
+                "config": self.config.as_dict() if self.config else None,
+                "error": self.error, "clock": self.clock, "time": self.time,
+                "wall": self.run.wall if self.run else None, "cpu": self.run.cpu if self.run else None,
+                "reference_time": self.reference.time(self.clock), "speedup": self.speedup,
+                "reference_uncertainty": self.uncertainty, "verified_error": self.verified_error,
+                "verified": self.verified, "message": self.message}
+
+    def text(self) -> str:
+        what = {"peak": "peak tip deflection", "rms": "RMS tip trajectory"}[self.output]
+        if self.run is None:
+            return f"tolerance {self.tolerance:g} on the {what}: {self.message}"
+        s = (f"tolerance {self.tolerance:g} on the {what}: cheapest is {self.config.label} "
+             f"(error {self.error:.2g}, {self.time:.3g} s {self.clock}), {self.speedup:.3g}x faster than the "
+             f"reference {self.reference.config.label} ({self.reference.time(self.clock):.3g} s)")
+        if self.verified is not None:
+            s += (f"; re-run: error {self.verified_error:.2g} "
+                  + ("meets it" if self.verified else "DOES NOT meet it"))
+        return s
+
+
+@dataclass
+class Scaling:
+    """Cost per model order versus J: rhs time [s], coefficient setup time [s],
+    coefficient memory [bytes]; exponents fitted on log-log (J >= 4)."""
+
+    motion: str
+    rows: list[dict]
+    exponents: dict
+
+    def to_csv(self) -> str:
+        cols = ["order", "Nx", "Ny", "J", "rhs_time", "rhs_evals", "setup_time", "coef_bytes", "n_arrays"]
+        lines = [",".join(cols)]
+        for r in self.rows:
+            lines.append(",".join(_fmt(r[c]) for c in cols))
+        return "\n".join(lines) + "\n"
+
+
+@dataclass
+class CostReport:
+    """All runs of a ladder, the reference and its convergence, the advice."""
+
+    scene: Scene
+    ladder: Ladder
+    runs: list[Run]
+    repeats: int
+    jobs: int
+    machine: dict
+    elapsed: float = float("nan")
+    scaling: Scaling | None = None
+    advice: Advice | None = None
+    omega_max: dict = field(default_factory=dict)
+    clock: str = "wall"
+    notes: list = field(default_factory=list)
+
+    # -- lookups ----------------------------------------------------------
+    def by_role(self, role: str) -> list[Run]:
+        return [r for r in self.runs if r.role == role]
+
+    @property
+    def reference(self) -> Run:
+        return self.by_role("reference")[0]
+
+    @property
+    def ladder_runs(self) -> list[Run]:
+        return self.by_role("ladder")
+
+    def convergence(self) -> dict:
+        """One more step in modes and in tolerance: how much each changes the
+        reference, next to the smallest error reported."""
+        out = {}
+        for key in ("ref-modes", "ref-tol"):
+            rs = self.by_role(key)
+            r = rs[0] if rs else None
+            out[key] = {"config": r.config.as_dict() if r else None, "status": r.status if r else "missing",
+                        "message": r.message if r else "",
+                        "peak": r.peak_err if r else float("nan"), "rms": r.rms_err if r else float("nan")}
+        ref = self.reference
+        for output in OUTPUTS:
+            errs = [r.error(output) for r in self.ladder_runs if r.ok and r.error(output) > 0]
+            fewer = [r.error(output) for r in self.ladder_runs
+                     if r.ok and r.config.J < ref.config.J and r.error(output) > 0]
+            d_modes, d_tol = out["ref-modes"][output], out["ref-tol"][output]
+            smallest = min(errs) if errs else float("nan")
+            smallest_fewer = min(fewer) if fewer else float("nan")
+            out[output] = {
+                "uncertainty": float(np.nanmax([d_modes, d_tol])) if np.isfinite([d_modes, d_tol]).any() else float("nan"),
+                "modes_change": d_modes, "tolerance_change": d_tol,
+                "smallest_error": smallest, "smallest_error_fewer_modes": smallest_fewer,
+                "tolerance_converged": bool(d_tol < smallest) if np.isfinite(d_tol) and errs else None,
+                "modes_converged": bool(d_modes < smallest_fewer) if np.isfinite(d_modes) and fewer else None,
+            }
+        return out
+
+    def uncertainty(self, output: str) -> float:
+        u = self.convergence()[output]["uncertainty"]
+        return u if np.isfinite(u) else 0.0
+
+    # -- advice -----------------------------------------------------------
+    def cheapest(self, tolerance: float, output: str = "peak") -> Advice:
+        """Cheapest configuration with ``error + reference uncertainty <= tolerance``."""
+        if output not in OUTPUTS:
+            raise ValueError(f"output must be one of {OUTPUTS}, not {output!r}")
+        ref = self.reference
+        unc = self.uncertainty(output)
+        clock = self.clock
+        cands = [r for r in self.ladder_runs + [ref] if r.ok and np.isfinite(r.time(clock))
+                 and r.error(output) + unc <= tolerance]
+        if not cands:
+            ok = [r for r in self.ladder_runs if r.ok and np.isfinite(r.error(output))]
+            best = min(ok, key=lambda r: r.error(output)) if ok else None
+            msg = "no configuration of the ladder is shown to meet it"
+            if unc >= tolerance:
+                msg += (f": the reference itself is uncertain by {unc:.2g} (one more step in modes or "
+                        "tolerance changes it that much); extend the ladder to more modes")
+            elif best is not None:
+                msg += f"; the most accurate run is {best.config.label} (error {best.error(output):.2g})"
+            return Advice(tolerance, output, None, ref, unc, message=msg, clock=clock)
+        best = min(cands, key=lambda r: r.time(clock))
+        return Advice(tolerance, output, best, ref, unc, clock=clock,
+                      message=f"error {best.error(output):.2g} + reference uncertainty {unc:.2g} <= {tolerance:g}")
+
+    def verify(self, advice: Advice) -> Advice:
+        """Re-run the advised configuration; its error must meet the tolerance."""
+        if advice.run is None:
+            return advice
+        res, _, _ = _simulate(configure(self.scene, advice.config))
+        ref = self.reference
+        if res.status != "ok" or res.t.size != ref.tip.size:
+            advice.verified_error, advice.verified = float("nan"), False
+        else:
+            e = errors(np.asarray(res.tip), ref.tip)[OUTPUTS.index(advice.output)]
+            advice.verified_error = e
+            advice.verified = bool(e + advice.uncertainty <= advice.tolerance)
+        return advice
+
+    # -- output -----------------------------------------------------------
+    def rows(self) -> list[dict]:
+        return [r.row() for r in self.runs]
+
+    def to_csv(self) -> str:
+        head = [f"# rotplate cost ladder: scene {self.scene.name} ({self.scene.source})",
+                f"# machine: {self.machine['cpu']}, {self.machine['cores']} cores; "
+                f"timings: median of up to {self.repeats} repeats (column repeats), jobs={self.jobs}, "
+                f"CPU steal during the ladder {self.machine.get('steal', float('nan')):.0%}",
+                "# wall/cpu = integration wall/CPU time [s]; errors relative, against the reference run (role reference); "
+                "*_int against the same model at rtol " + f"{self.ladder.model_ref_rtol:g}"]
+        lines = [",".join(CSV_COLUMNS)]
+        for row in self.rows():
+            lines.append(",".join(_fmt(row[c]) for c in CSV_COLUMNS))
+        return "\n".join(head + lines) + "\n"
+
+    def summary(self) -> dict:
+        ref = self.reference
+        adv = {}
+        for output in OUTPUTS:
+            for tol in (1e-2, 1e-3, 1e-4, 1e-6):
+                a = self.cheapest(tol, output)
+                adv[f"{output}@{tol:g}"] = a.as_dict()
+        return {
+            "scene": self.scene.name, "source": self.scene.source,
+            "t_end": self.scene.time.t_end, "n_out": self.scene.time.n_out,
+            "machine": self.machine, "repeats": self.repeats, "jobs": self.jobs, "elapsed": self.elapsed,
+            "clock": self.clock,
+            "ladder": _jsonable(dataclasses.asdict(self.ladder)),
+            "reference": {"config": ref.config.as_dict(), "wall": ref.wall, "peak": ref.peak,
+                          "t_peak": ref.t_peak, "status": ref.status},
+            "convergence": _jsonable(self.convergence()),
+            "omega_max": self.omega_max, "notes": self.notes,
+            "advice": _jsonable(self.advice.as_dict()) if self.advice else None,
+            "cheapest": _jsonable(adv),
+            "scaling": {"motion": self.scaling.motion, "exponents": self.scaling.exponents,
+                        "rows": _jsonable(self.scaling.rows)} if self.scaling else None,
+            "runs": _jsonable([{k: v for k, v in r.row().items()} for r in self.runs]),
+        }
+
+    def table(self) -> str:
+        """Readable table of the ladder (and the reference chain)."""
+        hdr = f"{'role':9s} {'order':5s} {'modes':5s} {'method':12s} {'rtol':>7s} {'status':8s} " \
+              f"{'wall[s]':>8s} {'cpu[s]':>8s} {'n':>2s} {'nfev':>8s} {'h*w':>5s} {'peak err':>9s} {'rms err':>9s} " \
+              f"{'int err':>9s} {'E drift':>8s}  note"
+        lines = [hdr, "-" * len(hdr)]
+        seen = set()
+        for r in sorted(self.runs, key=_run_key):
+            c = r.config
+            if (r.role, c) in seen:
+                continue
+            seen.add((r.role, c))
+            note = ""
+            if r.status == "diverged":
+                note = f"diverged at t = {r.t_stop:.4g} s: {r.message}"
+            elif r.status == "skipped":
+                note = r.message
+            lines.append(f"{r.role:9s} {c.order:5s} {c.modes:5s} {c.method:12s} {c.rtol:7.0e} {r.status:8s} "
+                         f"{_g(r.wall, 8)} {_g(r.cpu, 8)} {r.repeats:2d} {r.nfev:8d} {_g(r.h_omega, 5, 2)} "
+                         f"{_g(r.peak_err, 9)} {_g(r.rms_err, 9)} {_g(r.peak_err_int, 9)} "
+                         f"{_g(r.energy_drift, 8)}  {note[:110]}")
+        conv = self.convergence()
+        ref = self.reference
+        lines += [""] + self.notes + [f"reference: {ref.config.label}, wall {ref.wall:.3g} s, peak {ref.peak:.6g} m "
+                                      f"at t = {ref.t_peak:.4g} s"]
+        for output in OUTPUTS:
+            c = conv[output]
+            lines.append(f"  {output:4s}: one more mode step changes it by {_g(c['modes_change'])}, "
+                         f"rtol/10 by {_g(c['tolerance_change'])}; smallest error reported {_g(c['smallest_error'])} "
+                         f"(with fewer modes {_g(c['smallest_error_fewer_modes'])})")
+        return "\n".join(lines)
+
+    def write(self, out_dir, prefix: str = "cost", plots: bool = True) -> list[Path]:
+        """CSV, JSON and figures, each written atomically; returns the paths."""
+        from .files import write_text
+        out = Path(out_dir)
+        files = [write_text(out / f"{prefix}.csv", self.to_csv()),
+                 write_text(out / f"{prefix}.json", json.dumps(self.summary(), indent=1, allow_nan=True) + "\n")]
+        if self.scaling:
+            files.append(write_text(out / f"{prefix}_scaling.csv", self.scaling.to_csv()))
+        if plots:
+            from . import cost_plots
+            files += cost_plots.write_figures(self, out, prefix)
+        return files
+
+
+def _run_key(r: Run):
+    order = {o: i for i, o in enumerate(ORDERS)}
+    meth = {m: i for i, m in enumerate(ALL_METHODS)}
+    c = r.config
+    return (_ROLES.index(r.role), order.get(c.order, 9), c.J, c.modes, meth.get(c.method, 9), -c.rtol)
+
+
+def _g(x, width: int = 0, prec: int = 3) -> str:
+    s = "-" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{prec}g}"
+    return s.rjust(width) if width else s
+
+
+def _fmt(x) -> str:
+    if isinstance(x, str):
+        return '"' + x.replace('"', "'") + '"' if ("," in x or '"' in x) else x
+    if isinstance(x, float):
+        return repr(x) if math.isfinite(x) else ("nan" if math.isnan(x) else ("inf" if x > 0 else "-inf"))
+    return str(x)
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        x = float(x)
+        return x if math.isfinite(x) else None
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    if isinstance(x, Path):
+        return str(x)
+    return x
+
+
+def _cpu_ticks() -> list[int] | None:
+    """Aggregate /proc/stat cpu ticks (user nice system idle iowait irq softirq steal ...)."""
+    try:
+        with open("/proc/stat") as f:
+            return [int(x) for x in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+
+
+def _steal(t0, t1) -> float:
+    """Fraction of CPU time the hypervisor took (steal) between two tick samples."""
+    if not t0 or not t1 or len(t0) < 8:
+        return float("nan")
+    d = [b - a for a, b in zip(t0, t1)]
+    total = sum(d[:8])
+    return d[7] / total if total > 0 else float("nan")
+
+
+def machine_info() -> dict:
+    cpu = platform.processor() or "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cores = usable_cores()
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        load = float("nan")
+    return {"cpu": cpu, "cores": cores, "load_average_1min": load, "python": platform.python_version(),
+            "numpy": np.__version__, "platform": platform.platform()}
+

@@ -1,0 +1,311 @@
+"""The parts of a scene: vocabulary, limits and one frozen dataclass per section.
+
+These are plain values; :mod:`runtime.scene_reader` validates a parsed TOML
+mapping into them and :mod:`runtime.scene` assembles the :class:`Scene`.
+Units are SI throughout (metres, kilograms, seconds, radians, newtons).
+"""
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+__all__ = [
+    "Plate", "Beam", "Hub", "Modes", "Motion", "TimeGrid", "Integrator", "Output", "Modal",
+    "KINDS", "MOTION_TYPES", "PRESCRIBED_MOTIONS", "TORQUE_MOTIONS", "FREE_MOTIONS",
+    "MOTION_PARAMETERS", "MOTION_TABLES", "METHODS", "TRACKS", "MAX_MODES", "MAX_N_OUT",
+]
+
+# ---------------------------------------------------------------------------
+# Vocabulary and limits
+# ---------------------------------------------------------------------------
+
+KINDS = ("time", "modal")
+
+#: Largest Nx and Ny.  The quartic foreshortening arrays (G^X, G^Y) have J^4
+#: entries (J = Nx Ny); at 12 x 12 that is already 4.3e8, and the Chebyshev
+#: basis times xi^2 gets ill-conditioned beyond degree ~14.
+MAX_MODES = 12
+
+MAX_N_OUT = 10 ** 6
+
+METHODS = ("dopri5", "dop853", "radau", "bdf", "scipy-rk45", "scipy-dop853")
+TRACKS = ("mac", "sorted")
+
+PRESCRIBED_MOTIONS = ("spinup", "constant_speed", "ramp", "speed_table")
+TORQUE_MOTIONS = ("torque_pulse", "constant_torque", "torque_table")
+FREE_MOTIONS = ("free",)
+MOTION_TYPES = PRESCRIBED_MOTIONS + TORQUE_MOTIONS + FREE_MOTIONS
+
+#: Required scalar parameters of each motion type (tables: MOTION_TABLES).
+MOTION_PARAMETERS = {
+    "spinup": ("Omega_s", "T"),
+    "constant_speed": ("Omega",),
+    "ramp": ("Omega0", "Omega1", "T"),
+    "speed_table": (),
+    "torque_pulse": ("tau0", "T"),
+    "constant_torque": ("tau",),
+    "torque_table": (),
+    "free": (),
+}
+#: Table motions: name of the value column next to ``t``.
+MOTION_TABLES = {"speed_table": "Omega", "torque_table": "tau"}
+
+_MOTION_COMMON = ("type", "q0", "qd0", "theta0")
+
+_PARAMETER_TEXT = {
+    "Omega_s": "final spin speed Omega_s [rad/s]",
+    "T": "duration T [s]",
+    "Omega": "spin speed Omega [rad/s]",
+    "Omega0": "initial spin speed Omega0 [rad/s]",
+    "Omega1": "final spin speed Omega1 [rad/s]",
+    "tau0": "torque amplitude tau0 [N m]",
+    "tau": "torque tau [N m]",
+    "theta0": "initial hub angle theta0 [rad]",
+}
+
+_PLATE_TEXT = {
+    "a": "plate length a [m]",
+    "b": "plate width b [m]",
+    "h": "plate thickness h [m]",
+    "rho": "density rho [kg/m^3]",
+    "E": "Young's modulus E [Pa]",
+    "mu": "Poisson ratio mu",
+}
+
+_BEAM_TEXT = {
+    "L": "beam length L [m]",
+    "rhoA": "mass per length rhoA [kg/m]",
+    "EI": "bending stiffness EI [N m^2]",
+}
+
+_SECTION_KEYS = {
+    "scene": ("name", "kind", "description"),
+    "plate": ("a", "b", "h", "rho", "E", "mu"),
+    "beam": ("L", "rhoA", "EI"),
+    "hub": ("R", "J_oh"),
+    "modes": ("Nx", "Ny"),
+    "model": ("order", "effects"),
+    "motion": ("type", "Omega_s", "T", "Omega", "Omega0", "Omega1", "tau0", "tau", "t",
+               "q0", "qd0", "theta0"),
+    "time": ("t_end", "n_out"),
+    "integrator": ("method", "rtol", "atol", "max_step"),
+    "output": ("dir", "plots", "csv"),
+    "modal": ("sigma", "mu", "delta", "gamma", "gamma_range", "Omega", "n_freq", "track"),
+}
+
+_KIND_SECTIONS = {
+    "time": ("scene", "plate", "beam", "hub", "modes", "model", "motion", "time", "integrator",
+             "output"),
+    "modal": ("scene", "plate", "hub", "modes", "modal", "output"),
+}
+
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*\Z")
+
+
+# ---------------------------------------------------------------------------
+# Sections
+# ---------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Plate:
+    """Plate geometry and material, SI units.
+
+    a [m] length along x (clamped at x = 0), b [m] width along y,
+    h [m] thickness, rho [kg/m^3] density, E [Pa] Young's modulus,
+    mu [-] Poisson ratio in (-1, 0.5).
+    """
+
+    a: float
+    b: float
+    h: float
+    rho: float
+    E: float
+    mu: float
+
+    @property
+    def D(self) -> float:
+        """Bending stiffness ``E h^3 / (12 (1 - mu^2))`` [N m]."""
+        return self.E * self.h ** 3 / (12.0 * (1.0 - self.mu ** 2))
+
+    @property
+    def mass(self) -> float:
+        """Plate mass ``rho h a b`` [kg]."""
+        return self.rho * self.h * self.a * self.b
+
+    @property
+    def T_star(self) -> float:
+        """Time scale ``sqrt(rho h a^4 / D)`` [s]; ``gamma = Omega T_star``."""
+        return math.sqrt(self.rho * self.h * self.a ** 4 / self.D)
+
+    @property
+    def sigma(self) -> float:
+        """Aspect ratio ``a / b`` [-]."""
+        return self.a / self.b
+
+    #: derived structure (derive/field.py) whose kernels this body uses
+    structure = "plate"
+
+    @property
+    def length(self) -> float:
+        """Length along the span x [m]."""
+        return self.a
+
+    def kernel_parameters(self) -> dict:
+        """Values of the structure's parameter symbols (SI)."""
+        return dict(a=self.a, b=self.b, h=self.h, rho=self.rho, D=self.D, mu=self.mu)
+
+
+@dataclass(frozen=True)
+class Beam:
+    """Cantilever beam deflecting in the plane of rotation (Chen, Zhang & Hong 2013).
+
+    L [m] length, rhoA [kg/m] mass per length, EI [N m^2] bending stiffness.
+    Uses the plate's x basis (``Ny = 1``).
+    """
+
+    L: float
+    rhoA: float
+    EI: float
+
+    structure = "beam"
+
+    @property
+    def length(self) -> float:
+        return self.L
+
+    @property
+    def mass(self) -> float:
+        return self.rhoA * self.L
+
+    @property
+    def T_star(self) -> float:
+        """Time scale ``sqrt(rhoA L^4 / EI)`` [s]."""
+        return math.sqrt(self.rhoA * self.L ** 4 / self.EI)
+
+    def kernel_parameters(self) -> dict:
+        return dict(a=self.L, rhoA=self.rhoA, EI=self.EI)
+
+
+@dataclass(frozen=True)
+class Hub:
+    """Rigid hub: radius R [m] (>= 0) and moment of inertia J_oh [kg m^2] (>= 0)."""
+
+    R: float = 0.0
+    J_oh: float = 0.0
+
+
+@dataclass(frozen=True)
+class Modes:
+    """Assumed modes: Nx along x, Ny along y (1..MAX_MODES each); J = Nx Ny."""
+
+    Nx: int
+    Ny: int
+
+    @property
+    def J(self) -> int:
+        """Number of generalized elastic coordinates ``Nx * Ny``."""
+        return self.Nx * self.Ny
+
+
+@dataclass(frozen=True)
+class Motion:
+    """Hub motion of a time scene.
+
+    type:    one of MOTION_TYPES.  ``drive`` tells the family:
+             ``"speed"`` (Omega(t) prescribed, no hub equation),
+             ``"torque"`` (tau(t) given, hub equation integrated),
+             ``"free"`` (tau = 0, hub equation integrated).
+    Parameters, unused ones ``None``:
+      Omega_s [rad/s], T [s]            spinup
+      Omega [rad/s]                     constant_speed
+      Omega0, Omega1 [rad/s], T [s]     ramp (Omega0 is also the initial hub
+                                        speed of torque-driven and free motion)
+      tau0 [N m], T [s]                 torque_pulse
+      tau [N m]                         constant_torque
+      table_t [s], table_values         speed_table (values: Omega [rad/s]) and
+                                        torque_table (values: tau [N m])
+    Initial state:
+      q0 [m], qd0 [m/s]   length J each;  theta0 [rad];
+      Omega0 [rad/s]      initial hub speed; for prescribed motion it is the
+                          profile's value at t = 0 (the laws themselves are
+                          evaluated by runtime.drive, in C).
+    """
+
+    type: str
+    Omega_s: float | None = None
+    T: float | None = None
+    Omega: float | None = None
+    Omega0: float = 0.0
+    Omega1: float | None = None
+    tau0: float | None = None
+    tau: float | None = None
+    table_t: tuple[float, ...] = ()
+    table_values: tuple[float, ...] = ()
+    q0: tuple[float, ...] = ()
+    qd0: tuple[float, ...] = ()
+    theta0: float = 0.0
+
+    @property
+    def drive(self) -> str:
+        """``"speed"``, ``"torque"`` or ``"free"``."""
+        if self.type in PRESCRIBED_MOTIONS:
+            return "speed"
+        return "torque" if self.type in TORQUE_MOTIONS else "free"
+
+    @property
+    def prescribed(self) -> bool:
+        """True when Omega(t) is prescribed (the hub has no equation of motion)."""
+        return self.drive == "speed"
+
+
+@dataclass(frozen=True)
+class TimeGrid:
+    """Simulated interval [0, t_end] [s] and number of output samples n_out (2..10^6)."""
+
+    t_end: float
+    n_out: int = 2001
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """ODE integrator: method (one of METHODS), relative/absolute tolerances,
+    max_step [s] (0.0 = unlimited)."""
+
+    method: str = "dop853"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    max_step: float = 0.0
+
+
+@dataclass(frozen=True)
+class Output:
+    """Where and what to write: dir (relative paths are relative to the working
+    directory at run time; not created at load time), plots, csv."""
+
+    dir: Path
+    plots: bool = True
+    csv: bool = True
+
+
+@dataclass(frozen=True)
+class Modal:
+    """Free-vibration sweep (SPEC section 3), dimensionless.
+
+    sigma = a/b [-], mu [-], delta = R/a [-],
+    gamma: dimensionless spins ``Omega T*`` (strictly increasing, >= 0),
+    Omega: the spins in rad/s when the scene gave them (then gamma = Omega T*), else None,
+    n_freq: number of frequencies reported (1..J), track: "mac" | "sorted".
+    """
+
+    sigma: float
+    mu: float
+    delta: float
+    gamma: tuple[float, ...]
+    Omega: tuple[float, ...] | None
+    n_freq: int
+    track: str = "mac"
+
+
