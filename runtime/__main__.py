@@ -1,8 +1,20 @@
-"""Command line: ``python -m runtime {run,explain,modes,cost} SCENE [--out DIR]``.
+"""Command line: ``rotplate {run,explain,modes,cost,examples,cache} ...`` (also ``python -m runtime``).
 
-Exit codes: 0 done (a diverged or interrupted run is a result: its status is
-printed and saved), 2 bad input (one readable message naming the field),
-1 a kernel could not be built.
+Exit statuses:
+
+* 0    done; a diverged, failed, stopped or interrupted *run* is a result
+       (status, time and cause printed and saved with the trajectory so far),
+       except that a run ended by a signal exits with that signal's status;
+* 2    bad input, found before any work: an invalid scene or ``--set`` value,
+       an unusable output folder, a bad option (one line naming it);
+* 1    a kernel could not be built (no C compiler, a compiler error, no usable
+       kernel cache);
+* 74   results could not be written (e.g. a full disk); the previous results
+       in the output folder are unchanged;
+* 75   another process held the output folder's lock for too long (the new
+       results are kept beside it);
+* 128 + N  ended by signal N (130 Ctrl-C, 143 SIGTERM, 129 SIGHUP), after
+       saving what was computed.
 """
 from __future__ import annotations
 
@@ -10,12 +22,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from .errors import KernelBuildError, SceneError
-from .scene import cli_error_exit, load_scene
+from ._version import __version__
+from .errors import KernelBuildError, SceneError, UsageError
+from .outdir import OutputError, output_problem
+from .scene import cli_error_exit, load_scene, parse_assignments
+from .signals import Interrupted, StopFlag, exit_status, raise_on_stop, signal_name, stop_requests
 
 
 def _positive_int(text: str) -> int:
-    """argparse type: an integer >= 1 (argparse turns the ValueError into exit 2)."""
+    """argparse type: an integer >= 1 (argparse turns the error into exit 2)."""
     try:
         n = int(text)
     except ValueError:
@@ -25,23 +40,49 @@ def _positive_int(text: str) -> int:
     return n
 
 
+def _relative_tolerance(text: str) -> float:
+    """argparse type: a relative error in (0, 1)."""
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in (0, 1), got {text!r}") from None
+    if not 0.0 < x < 1.0:
+        raise argparse.ArgumentTypeError(f"expected a relative error in (0, 1), e.g. 1e-3, got {text}")
+    return x
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):        # one line and exit 2, as for every other bad input
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def _scene_arguments(p, kind_help: str, example: bool = True) -> None:
+    p.add_argument("scene", nargs="?", help=f"{kind_help} scene file (TOML)")
+    if example:
+        p.add_argument("--example", metavar="NAME", help="a shipped scene by name (see `rotplate examples`)")
+    p.add_argument("--set", dest="changes", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="change one scene value, validated like the file (repeatable), "
+                        "e.g. --set motion.tau0=30 --set model.order=foac")
+
+
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m runtime",
-                                description="Simulate, analyse and cost rotating-plate scenes.")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = _Parser(prog="rotplate", description="Simulate, analyse and cost rotating-plate scenes.")
+    p.add_argument("--version", action="version", version=f"rotplate {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
     run = sub.add_parser("run", help="simulate a time-domain scene and write its results")
-    run.add_argument("scene", help="scene file (TOML)")
+    _scene_arguments(run, "time-domain")
     run.add_argument("--out", help="output directory (default: the scene's output.dir)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
     ex = sub.add_parser("explain", help="show the effects, kernel variant and coefficient arrays a scene uses")
-    ex.add_argument("scene")
+    _scene_arguments(ex, "any")
     modes = sub.add_parser("modes", help="modal analysis / veering sweep of a modal scene")
-    modes.add_argument("scene")
+    _scene_arguments(modes, "modal")
     modes.add_argument("--out", help="output directory (default: the scene's output.dir)")
     cost = sub.add_parser("cost", help="what each step up in fidelity buys in accuracy and costs in time")
-    cost.add_argument("scene")
-    cost.add_argument("--out", help="output directory (default: <scene output.dir>/cost)")
-    cost.add_argument("--tolerance", type=float, help="relative error to meet: print the cheapest configuration")
+    _scene_arguments(cost, "time-domain")
+    cost.add_argument("--out", help="output directory (default: <scene output.dir>_cost)")
+    cost.add_argument("--tolerance", type=_relative_tolerance,
+                      help="relative error to meet, in (0, 1): print the cheapest configuration")
     cost.add_argument("--output", choices=("peak", "rms"), default="peak",
                       help="error measure for --tolerance: peak tip deflection or RMS tip history")
     cost.add_argument("--quick", action="store_true",
@@ -50,43 +91,102 @@ def _parser() -> argparse.ArgumentParser:
                       help="configurations run at a time (default: min(2, cores); 1 = strictly one at a time)")
     cost.add_argument("--repeats", type=_positive_int, default=3,
                       help="timed runs per configuration; the median is reported (default 3)")
+    exm = sub.add_parser("examples", help="list the shipped scenes (or copy them into a folder)")
+    exm.add_argument("--copy", metavar="DIR", help="copy the shipped scene files into DIR to edit them")
+    cache = sub.add_parser("cache", help="the compiled-kernel cache")
+    cache.add_argument("action", choices=("info", "clear"), help="info: where and how big; clear: remove kernels")
     return p
 
 
-def _out_dir(scene, arg) -> Path:
-    return Path(arg) if arg else Path(scene.output.dir)
+# ---------------------------------------------------------------------------
+# Shared steps
+
+
+def _scene(args, kind: str | None, command: str):
+    """The scene of ``args`` (file or --example), with --set applied and validated."""
+    changes = parse_assignments(getattr(args, "changes", []))
+    example = getattr(args, "example", None)
+    if (args.scene is None) == (example is None):
+        raise UsageError(f"{command} needs exactly one of a scene file or --example NAME")
+    path = args.scene
+    if example is not None:
+        from .resources import example_path, example_scenes
+        try:
+            path = example_path(example)
+        except KeyError:
+            import difflib
+            close = difflib.get_close_matches(example, list(example_scenes()), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else "; `rotplate examples` lists them"
+            raise UsageError(f"--example {example!r} is not a shipped scene{hint}") from None
+    return load_scene(path, kind=kind, command=command, changes=changes)
+
+
+def _out(args, scene, default: Path | None = None) -> Path:
+    """The output folder, checked before any work (exit 2 when unusable)."""
+    if getattr(args, "out", None) is not None:
+        out, what = Path(args.out), f"--out {args.out}"
+    else:
+        out, what = (default or Path(scene.output.dir)), f"{scene.source}: output.dir = {default or scene.output.dir}"
+    why = output_problem(out)
+    if why:
+        raise UsageError(f"{what} {why}")
+    return out
+
+
+def _ready_cache() -> None:
+    """Resolve the kernel cache now (a warning and a private cache when unusable)."""
+    from .cache import cache_dir
+    cache_dir()
+
+
+def _say_interrupted(flag: StopFlag, what: str) -> int:
+    print(f"{what}: stopped by {flag.name}", file=sys.stderr)
+    return exit_status(flag.signum)
+
+
+# ---------------------------------------------------------------------------
+# Commands
 
 
 def cmd_run(args) -> int:
     from .output import write_result
-    from .simulate import simulate
+    from .provenance import command_line
+    from .simulate import _model_for, simulate
 
-    scene = load_scene(args.scene, kind="time", command="`run`")
-    out = _out_dir(scene, args.out)
-    res = simulate(scene, progress=not args.quiet)
-    files = write_result(res, out, csv=scene.output.csv, plots=scene.output.plots)
+    scene = _scene(args, "time", "`run`")
+    out = _out(args, scene)
+    _ready_cache()
+    model = _model_for(scene)                    # compiling: a signal here just stops
+    flag = StopFlag()
+    with stop_requests(flag):                    # from here on a signal keeps the results
+        res = simulate(scene, progress=not args.quiet, model=model, command=command_line(), stop=flag)
+        during_run = flag.count
+        files = write_result(res, out, csv=scene.output.csv, plots=scene.output.plots,
+                             netcdf=scene.output.netcdf, stop=flag)
     peak, t_peak = res.peak_tip
     print(f"{scene.name}: {res.status}" + (f" - {res.message}" if res.message else ""))
     print(f"  model {scene.order}, {scene.modes.Nx}x{scene.modes.Ny} modes, {scene.integrator.method} "
           f"rtol={scene.integrator.rtol:g}; simulated {res.t_stop:g} of {scene.time.t_end:g} s")
     where = "|w(a, b/2)|" if scene.body.structure == "plate" else "|w(L)|"
     print(f"  peak tip deflection {where} = {peak:.5g} m at t = {t_peak:.4g} s")
-    print(f"  wall time {res.wall_time:.3g} s, {res.nfev} right-hand-side evaluations")
+    print(f"  wall time {res.wall_time:.3g} s, {res.nstep} steps, {res.nfev} right-hand-side evaluations")
     for c in res.checks.values():
         print(f"  {c['message']}")
     for d in res.diagnostics.values():
         print(f"  note: {d['message']}")
     print(f"  wrote {len(files)} files to {out}")
-    return 0
+    if flag.count > during_run:
+        _say_interrupted(flag, "while writing the results (written, without plots)")
+    return exit_status(flag.signum) if flag else 0
 
 
 def cmd_explain(args) -> int:
     from . import build as _build
     from .model import Variant
 
-    scene = load_scene(args.scene)
+    scene = _scene(args, None, "`explain`")
     if scene.kind != "time":
-        print(f"{scene.name}: modal scene; linearized {scene.order} model (SPEC section 3)")
+        print(f"{scene.name}: modal scene; linearized {scene.order} model (free vibration at constant spin)")
         return 0
     structure = scene.body.structure
     data = _build.equations(structure)
@@ -114,34 +214,90 @@ def cmd_modes(args) -> int:
     from .modal import modal
     from .modal_output import write_modal_outputs
 
-    scene = load_scene(args.scene, kind="modal", command="`modes`")
-    out = _out_dir(scene, args.out)
+    scene = _scene(args, "modal", "`modes`")
+    out = _out(args, scene)
+    _ready_cache()
     res = modal(scene)
-    files = write_modal_outputs(res, out)
+    flag = StopFlag()
+    with stop_requests(flag):
+        files = write_modal_outputs(res, out, stop=flag)
     print(f"{scene.name}: modal sweep over {len(scene.modal.gamma)} values of gamma, "
           f"{scene.modes.Nx}x{scene.modes.Ny} modes")
     print(res.event_table())
     print(f"  wrote {len(files)} files to {out}")
+    if flag:
+        return _say_interrupted(flag, "while writing the results (written, without plots)")
     return 0
 
 
 def cmd_cost(args) -> int:
     from .cost import cli_cost
-    return cli_cost(args)
+    scene = _scene(args, "time", "`cost`")
+    out = _out(args, scene, default=Path(f"{scene.output.dir}_cost"))
+    _ready_cache()
+    return cli_cost(args, scene=scene, out=out)
 
 
-COMMANDS = {"run": cmd_run, "explain": cmd_explain, "modes": cmd_modes, "cost": cmd_cost}
+def cmd_examples(args) -> int:
+    from .resources import example_scenes
+    from .scene import load_scene as _load
+
+    found = example_scenes()
+    if args.copy:
+        dest = Path(args.copy)
+        from .outdir import path_problem
+        why = path_problem(dest)
+        if why:
+            raise UsageError(f"--copy {args.copy} {why}")
+        dest.mkdir(parents=True, exist_ok=True)
+        clash = [n for n in found.values() if (dest / n.name).exists()]
+        if clash:
+            raise UsageError(f"--copy {args.copy}: {clash[0].name} exists there already; choose an empty folder")
+        for p in found.values():
+            (dest / p.name).write_bytes(p.read_bytes())
+        print(f"copied {len(found)} scenes to {dest}")
+        return 0
+    width = max(len(n) for n in found)
+    for name, path in found.items():
+        sc = _load(path)
+        print(f"{name:{width}s}  {sc.kind:5s}  {sc.description}")
+    print(f"\nrun one with `rotplate run --example NAME` (time scenes) or `rotplate modes --example NAME`; "
+          f"files in {next(iter(found.values())).parent}")
+    return 0
+
+
+def cmd_cache(args) -> int:
+    from .cache import cache_info, clear_cache
+    if args.action == "info":
+        print(cache_info().text())
+        return 0
+    n, size = clear_cache()
+    print(f"removed {n} cache entries ({size / 1e6:.1f} MB) from {cache_info().path}")
+    return 0
+
+
+COMMANDS = {"run": cmd_run, "explain": cmd_explain, "modes": cmd_modes, "cost": cmd_cost,
+            "examples": cmd_examples, "cache": cmd_cache}
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
-    except SceneError as err:
+        with raise_on_stop():
+            return COMMANDS[args.command](args)
+    except (SceneError, UsageError) as err:
         return cli_error_exit(err)
     except KernelBuildError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
+    except OutputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return err.exit_status
+    except (Interrupted, KeyboardInterrupt) as err:
+        signum = getattr(err, "signum", 2)
+        print(f"rotplate {args.command}: stopped by {signal_name(signum)} before any result was computed; "
+              "nothing was written", file=sys.stderr)
+        return exit_status(signum)
 
 
 if __name__ == "__main__":

@@ -7,16 +7,19 @@ hand-written runtime C (``runtime/csrc``: the adaptive integrator and the
 system right-hand side).  Functions of the motion a scene does not use are
 compiled out (``WITHOUT_FREE_HUB`` / ``WITHOUT_PRESCRIBED``).
 
-Cache: ``$ROTPLATE_CACHE`` or ``~/.cache/rotplate``; a module is keyed by the
-SHA-256 of every source text, the compile flags and the Python/cffi
-versions.  A stamp file records the SHA-256 of the built library, so a
-corrupted or truncated cache entry is detected and rebuilt.  Builds take an
-exclusive file lock, compile in a private temporary directory and move the
-result into place atomically, so concurrent processes are safe.
+Cache (``runtime.cache``: ``$ROTPLATE_CACHE`` or the platform's user cache
+folder); a module is keyed by the SHA-256 of every source text, the compile
+flags, the Python/cffi versions and the CPU.  A stamp file records the
+SHA-256 of the built library, so a corrupted or truncated cache entry is
+detected and rebuilt; a library that fails to load is removed and rebuilt
+once.  Builds take an exclusive file lock (a holder that keeps it longer than
+``ROTPLATE_LOCK_TIMEOUT`` seconds, default 600, is reported instead of waited
+for), compile in a private temporary directory and move the result into place
+atomically, so concurrent processes are safe; build folders left by a killed
+process are removed by the next build.
 """
 from __future__ import annotations
 
-import fcntl
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -32,17 +35,15 @@ from pathlib import Path
 
 import cffi
 
+from .cache import MODULE_PREFIX, cache_dir
 from .errors import KernelBuildError
+from .locks import FileLockTimeout, locked
+from .resources import csrc_dir, generated_dir
 
-ROOT = Path(__file__).resolve().parent.parent
-GENERATED = ROOT / "generated"
-CSRC = Path(__file__).resolve().parent / "csrc"
 CFLAGS = ("-O3", "-std=c99", "-fno-math-errno", "-march=native")
 MOTIONS = ("free", "prescribed")
-
-
-def cache_dir() -> Path:
-    return Path(os.environ.get("ROTPLATE_CACHE", Path.home() / ".cache" / "rotplate"))
+#: Seconds a kernel build waits for another process's build of the same module.
+LOCK_TIMEOUT = 600.0
 
 
 def _cdef_of_header(text: str) -> str:
@@ -65,7 +66,7 @@ def _cdef_of_header(text: str) -> str:
 @lru_cache(maxsize=None)
 def equations(structure: str) -> dict:
     """Plain-data derived equations of a structure (``generated/<s>_equations.json``)."""
-    path = GENERATED / f"{structure}_equations.json"
+    path = generated_dir() / f"{structure}_equations.json"
     if not path.exists():
         raise KernelBuildError(f"{path} is missing: run `make derive` first")
     return json.loads(path.read_text())
@@ -78,15 +79,15 @@ def _variant_sources(structure: str, effects: tuple[str, ...]) -> tuple[str, dic
     data = equations(structure)
     vid = codegen.variant_id(data, effects)
     prefix = f"{structure}_{vid}"
-    path = GENERATED / f"{prefix}.c"
+    path = generated_dir() / f"{prefix}.c"
     if path.exists():
         files = {f"{prefix}.c": path.read_text(), f"{prefix}.h": path.with_suffix(".h").read_text()}
     else:  # a custom effect set: rendered from the same derived equations
         rendered = codegen.render_variant(data, effects)
         files = {n: rendered[n] for n in (f"{prefix}.c", f"{prefix}.h")}
     files.update({
-             "contract.h": (GENERATED / "contract.h").read_text(),
-             f"{structure}_model.h": (GENERATED / f"{structure}_model.h").read_text()})
+             "contract.h": (generated_dir() / "contract.h").read_text(),
+             f"{structure}_model.h": (generated_dir() / f"{structure}_model.h").read_text()})
     return prefix, files
 
 
@@ -96,7 +97,7 @@ def variant_metadata(structure: str, effects: tuple[str, ...]) -> dict:
 
     data = equations(structure)
     prefix = f"{structure}_{codegen.variant_id(data, effects)}"
-    path = GENERATED / f"{prefix}.json"
+    path = generated_dir() / f"{prefix}.json"
     if path.exists():
         return json.loads(path.read_text())
     return json.loads(codegen.render_variant(data, effects)[f"{prefix}.json"])
@@ -148,7 +149,7 @@ def build(structure: str, effects: tuple[str, ...], motion: str):
         raise ValueError(f"motion must be one of {MOTIONS}, not {motion!r}")
     prefix, files = _variant_sources(structure, tuple(effects))
     for name in ("ode.h", "ode.c", "linalg.h", "linalg.c", "system.h", "system.c"):
-        files[name] = (CSRC / name).read_text()
+        files[name] = (csrc_dir() / name).read_text()
     data = equations(structure)
     from derive import codegen
 
@@ -157,7 +158,7 @@ def build(structure: str, effects: tuple[str, ...], motion: str):
                       "void system_bind(system_ctx *c);"])
     defines = ["-DWITHOUT_PRESCRIBED" if motion == "free" else "-DWITHOUT_FREE_HUB"]
     glue = _glue(structure, prefix, motion)
-    modname = f"_rotplate_{prefix}_{motion}_{_digest(cdef, glue, defines, files)}"
+    modname = f"{MODULE_PREFIX}{prefix}_{motion}_{_digest(cdef, glue, defines, files)}"
     return _load_or_build(modname, files, cdef, glue, defines)
 
 
@@ -174,10 +175,10 @@ def build_csrc(name: str, uses: tuple[str, ...] = ("linalg",)):
     """Compiled module for a piece of ``runtime/csrc``: ``name.c`` with its API in
     ``name.h`` (e.g. ``eigen``), linked with the ``uses`` parts; cached like the
     variants."""
-    files = {f"{part}{ext}": (CSRC / f"{part}{ext}").read_text() for part in (name, *uses) for ext in (".h", ".c")}
+    files = {f"{part}{ext}": (csrc_dir() / f"{part}{ext}").read_text() for part in (name, *uses) for ext in (".h", ".c")}
     cdef = _cdef_of_header(files[f"{name}.h"])
     glue = f'#include "{name}.h"\n'
-    return _load_or_build(f"_rotplate_{name}_{_digest(cdef, glue, [], files)}", files, cdef, glue, [])
+    return _load_or_build(f"{MODULE_PREFIX}{name}_{_digest(cdef, glue, [], files)}", files, cdef, glue, [])
 
 
 def _lib_path(directory: Path, modname: str) -> Path:
@@ -206,20 +207,67 @@ def _valid(lib: Path, stamp: Path) -> bool:
 _LOADED: dict = {}
 
 
+def _lock_timeout() -> float:
+    text = os.environ.get("ROTPLATE_LOCK_TIMEOUT", "").strip()
+    try:
+        return float(text) if text else LOCK_TIMEOUT
+    except ValueError:
+        return LOCK_TIMEOUT
+
+
 def _load_or_build(modname: str, files: dict, cdef: str, glue: str, defines: list):
     if modname in _LOADED:
         return _LOADED[modname]
     root = cache_dir()
-    root.mkdir(parents=True, exist_ok=True)
     lib, stamp = _lib_path(root, modname), root / f"{modname}.json"
-    if not _valid(lib, stamp):
-        with open(root / f"{modname}.lock", "w") as lock:
-            fcntl.flock(lock, fcntl.LOCK_EX)
-            if not _valid(lib, stamp):
-                _compile(modname, files, cdef, glue, defines, lib, stamp)
-    module = _import(lib, modname)
+    module = _try_import(lib, stamp, modname)
+    for attempt in (1, 2):
+        if module is not None:
+            break
+        try:
+            with locked(root / f"{modname}.lock", _lock_timeout()):
+                module = _try_import(lib, stamp, modname)     # another process may have built it
+                if module is None:
+                    _remove_stale_builds(root)
+                    _compile(modname, files, cdef, glue, defines, lib, stamp)
+                    module = _try_import(lib, stamp, modname, final=attempt == 2)
+        except FileLockTimeout as e:
+            raise KernelBuildError(f"kernel {modname}: {e}") from None
     _LOADED[modname] = module
     return module
+
+
+def _try_import(lib: Path, stamp: Path, modname: str, final: bool = False):
+    """The cached module, or None when it is absent, stale or does not load
+    (then its files are removed so that it is rebuilt)."""
+    if not _valid(lib, stamp):
+        return None
+    try:
+        return _import(lib, modname)
+    except (ImportError, OSError) as e:
+        for p in (lib, stamp):
+            p.unlink(missing_ok=True)
+        if final:
+            raise KernelBuildError(f"kernel {modname} was rebuilt but still does not load: {e}") from None
+        return None
+
+
+def _remove_stale_builds(root: Path) -> None:
+    """Build folders whose process is gone (killed during a compile)."""
+    for d in root.glob(".build-*"):
+        pid = d.name.split("-")[1] if d.name.count("-") >= 2 else ""
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 def _compile(modname, files, cdef, glue, defines, lib: Path, stamp: Path) -> None:
@@ -227,10 +275,17 @@ def _compile(modname, files, cdef, glue, defines, lib: Path, stamp: Path) -> Non
         raise KernelBuildError("no C compiler found: the kernels are compiled on first use; "
                                "install one (e.g. `apt-get install gcc`) or set CC")
     print(f"rotplate: compiling kernel {modname} (first use; cached in {lib.parent})", file=sys.stderr)
-    with tempfile.TemporaryDirectory(dir=lib.parent, prefix=".build-") as tmp:
+    try:
+        tmpdir = tempfile.TemporaryDirectory(dir=lib.parent, prefix=f".build-{os.getpid()}-")
+    except OSError as e:
+        raise KernelBuildError(f"cannot compile in the kernel cache {lib.parent}: {e.strerror or e}") from None
+    with tmpdir as tmp:
         tmp = Path(tmp)
-        for name, text in files.items():
-            (tmp / name).write_text(text)
+        try:
+            for name, text in files.items():
+                (tmp / name).write_text(text)
+        except OSError as e:
+            raise KernelBuildError(f"cannot write kernel sources into {tmp}: {e.strerror or e}") from None
         ffi = cffi.FFI()
         ffi.cdef(cdef)
         sources = [str(tmp / n) for n in sorted(files) if n.endswith(".c")]
@@ -240,9 +295,15 @@ def _compile(modname, files, cdef, glue, defines, lib: Path, stamp: Path) -> Non
             built = Path(ffi.compile(tmpdir=str(tmp), verbose=False))
         except Exception as exc:  # distutils/setuptools raise several types
             raise KernelBuildError(f"compiling {modname} failed: {exc}") from exc
-        part = lib.with_suffix(lib.suffix + ".part")
-        shutil.copyfile(built, part)
-        os.replace(part, lib)
-        stamp_tmp = stamp.with_suffix(".json.part")
-        stamp_tmp.write_text(json.dumps({"module": modname, "sha256": _sha256(lib)}))
-        os.replace(stamp_tmp, stamp)
+        try:
+            part = lib.with_suffix(lib.suffix + f".{os.getpid()}.part")
+            shutil.copyfile(built, part)
+            os.replace(part, lib)
+            stamp_tmp = stamp.with_suffix(f".json.{os.getpid()}.part")
+            stamp_tmp.write_text(json.dumps({"module": modname, "sha256": _sha256(lib)}))
+            os.replace(stamp_tmp, stamp)
+        except OSError as e:
+            for p in (part, lib, stamp):
+                p.unlink(missing_ok=True)
+            raise KernelBuildError(f"cannot store kernel {modname} in the cache {lib.parent}: "
+                                   f"{e.strerror or e}") from None

@@ -231,7 +231,7 @@ def write_doc_figures(out_dir="docs/figures", scenes_dir="scenes") -> list[Path]
     cmp = compare_plate_beam(plate_scene, beam_scene, out / "beam_fig5.png",
                              title="Fig. 5: hoc plate (mu = 0.3) vs hoc beam, tau0 = 60 N m")
     paths.append(cmp.png)
-    p0 = replace(plate_scene, plate=replace(plate_scene.plate, mu=0.0))
+    p0 = plate_scene.replace({"plate.mu": 0.0})
     cmp0 = compare_plate_beam(p0, beam_scene, out / "beam_fig5_mu0.png",
                               title="plate with mu = 0 vs the same beam: equal responses")
     paths.append(cmp0.png)

@@ -336,19 +336,15 @@ def cost_scaling(scene: Scene, orders=ORDERS, modes=None) -> Scaling:
 # ---------------------------------------------------------------------------
 
 
-def cli_cost(args) -> int:
-    """``python -m runtime cost SCENE [--out DIR] [--tolerance TOL] [--output peak|rms] [--quick]
-    [--jobs N] [--repeats N]``.
+def cli_cost(args, scene: Scene, out: Path) -> int:
+    """``rotplate cost SCENE [--out DIR] [--tolerance TOL] [--output peak|rms] [--quick]
+    [--jobs N] [--repeats N]`` after the command line has loaded ``scene`` and
+    checked ``out``.
 
-    ``args``: argparse namespace with ``scene``, ``out`` (None = the scene's
-    ``output.dir``/cost), ``tolerance`` (float or None), ``output``, ``quick``;
-    optional ``repeats``, ``jobs``.  Writes CSV, JSON and PNG figures
-    atomically, prints the table and the advice.  Returns 0.
+    ``args``: argparse namespace with ``tolerance`` (float or None), ``output``,
+    ``quick``; optional ``repeats``, ``jobs``.  Writes the files of
+    :meth:`CostReport.write` as one set, prints the table and the advice.  Returns 0.
     """
-    from .scene import load_scene
-
-    scene = load_scene(args.scene, kind="time", command="`cost`")
-    out = Path(args.out) if getattr(args, "out", None) else Path(scene.output.dir) / "cost"
     output = getattr(args, "output", None) or "peak"
     tol = getattr(args, "tolerance", None)
     report = cost(scene, tolerance=tol, output=output, quick=bool(getattr(args, "quick", False)),

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import os
 import platform
@@ -196,16 +195,22 @@ class CostReport:
         return [r.row() for r in self.runs]
 
     def to_csv(self) -> str:
-        head = [f"# rotplate cost ladder: scene {self.scene.name} ({self.scene.source})",
-                f"# machine: {self.machine['cpu']}, {self.machine['cores']} cores; "
-                f"timings: median of up to {self.repeats} repeats (column repeats), jobs={self.jobs}, "
-                f"CPU steal during the ladder {self.machine.get('steal', float('nan')):.0%}",
-                "# wall/cpu = integration wall/CPU time [s]; errors relative, against the reference run (role reference); "
-                "*_int against the same model at rtol " + f"{self.ladder.model_ref_rtol:g}"]
+        """One row per run, one header line (``pandas.read_csv`` reads it as is);
+        what the columns mean is in the JSON summary (``columns``)."""
         lines = [",".join(CSV_COLUMNS)]
         for row in self.rows():
             lines.append(",".join(_fmt(row[c]) for c in CSV_COLUMNS))
-        return "\n".join(head + lines) + "\n"
+        return "\n".join(lines) + "\n"
+
+    def columns(self) -> dict:
+        """What the CSV columns mean."""
+        return {"wall, cpu": "median integration wall / CPU time [s] of up to `repeats` runs (column repeats)",
+                "peak_err, rms_err": "relative error of the peak / RMS tip deflection against the reference "
+                                     "run (role reference)",
+                "peak_err_int, rms_err_int": f"the same against the same model at rtol {self.ladder.model_ref_rtol:g}: "
+                                             "the integration error alone",
+                "h_omega": "mean step times the highest linearized frequency (explicit C methods)",
+                "status": "ok | diverged | skipped | interrupted"}
 
     def summary(self) -> dict:
         ref = self.reference
@@ -215,7 +220,7 @@ class CostReport:
                 a = self.cheapest(tol, output)
                 adv[f"{output}@{tol:g}"] = a.as_dict()
         return {
-            "scene": self.scene.name, "source": self.scene.source,
+            "scene": self.scene.name, "source": self.scene.source, "columns": self.columns(),
             "t_end": self.scene.time.t_end, "n_out": self.scene.time.n_out,
             "machine": self.machine, "repeats": self.repeats, "jobs": self.jobs, "elapsed": self.elapsed,
             "clock": self.clock,
@@ -264,17 +269,29 @@ class CostReport:
         return "\n".join(lines)
 
     def write(self, out_dir, prefix: str = "cost", plots: bool = True) -> list[Path]:
-        """CSV, JSON and figures, each written atomically; returns the paths."""
-        from .files import write_text
+        """The scene, a summary with provenance, CSV, JSON and figures, as one set
+        (``runtime.outdir``); returns the paths."""
+        from ._version import __version__
+        from .outdir import ResultDir
+        from .provenance import provenance
+        from .result import dumps
         out = Path(out_dir)
-        files = [write_text(out / f"{prefix}.csv", self.to_csv()),
-                 write_text(out / f"{prefix}.json", json.dumps(self.summary(), indent=1, allow_nan=True) + "\n")]
-        if self.scaling:
-            files.append(write_text(out / f"{prefix}_scaling.csv", self.scaling.to_csv()))
-        if plots:
-            from . import cost_plots
-            files += cost_plots.write_figures(self, out, prefix)
-        return files
+        with ResultDir(out) as rd:
+            rd.write_text("scene.toml", self.scene.to_toml(
+                header=f"scene of a rotplate {__version__} cost ladder (`rotplate cost scene.toml`)"))
+            rd.write_text("summary.json", dumps({
+                "scene": self.scene.name, "kind": "cost", "status": "ok", "runs": len(self.runs),
+                "parameters": self.scene.to_dict(), "rotplate": provenance(kernel=None)}))
+            rd.write_text(f"{prefix}.csv", self.to_csv())
+            rd.write_text(f"{prefix}.json", dumps(self.summary()))
+            if self.scaling:
+                rd.write_text(f"{prefix}_scaling.csv", self.scaling.to_csv())
+            if plots:
+                from . import cost_plots
+                for p in cost_plots.write_figures(self, rd.staging, prefix):
+                    rd.written.append(p.name)
+            names = list(rd.written)
+        return [out / n for n in names]
 
 
 def _run_key(r: Run):

@@ -38,8 +38,11 @@ NO_VALUE = _NoValue()
 _MAX_VALUE_CHARS = 60
 
 
-def format_value(value) -> str:
-    """A short, single-line, TOML-like rendering of a scene value."""
+def format_value(value, depth: int = 0) -> str:
+    """A short, single-line, TOML-like rendering of a scene value (deeply nested
+    lists and tables are abbreviated, never recursed into without bound)."""
+    if depth > 4 and isinstance(value, (list, tuple, dict)):
+        return "[...]" if isinstance(value, (list, tuple)) else "{...}"
     if isinstance(value, bool):
         text = "true" if value else "false"
     elif isinstance(value, float):
@@ -48,9 +51,14 @@ def format_value(value) -> str:
     elif isinstance(value, str):
         text = '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     elif isinstance(value, (list, tuple)):
-        text = "[" + ", ".join(format_value(v) for v in value) + "]"
+        text = "[" + ", ".join(format_value(v, depth + 1) for v in value[:8]) + \
+            (", ..." if len(value) > 8 else "") + "]"
     elif isinstance(value, dict):
-        text = "{" + ", ".join(f"{k} = {format_value(v)}" for k, v in value.items()) + "}"
+        items = list(value.items())
+        text = "{" + ", ".join(f"{k} = {format_value(v, depth + 1)}" for k, v in items[:8]) + \
+            (", ..." if len(items) > 8 else "") + "}"
+    elif isinstance(value, int) and abs(value) >= 10 ** 30:
+        text = f"<an integer of {len(str(abs(value)))} digits>"
     else:
         text = str(value)
     text = " ".join(text.split())  # never more than one line
@@ -108,3 +116,8 @@ class SimulationError(RuntimeError):
 
 class KernelBuildError(RuntimeError):
     """The generated C kernels could not be built or loaded."""
+
+
+class UsageError(ValueError):
+    """A command-line option or output location that cannot work, found before
+    any work is done (one line; the command exits with status 2)."""

@@ -2,7 +2,9 @@
 
 Each file is written to a temporary file in the destination directory and
 moved into place with ``os.replace``; on any error the temporary is removed
-and the previous file (if any) is left untouched.
+and the previous file (if any) is left untouched.  The file gets the
+permissions the umask allows (``mkstemp`` alone would make it private).
+(A whole result folder is written as one set by ``runtime.outdir``.)
 """
 from __future__ import annotations
 
@@ -21,6 +23,9 @@ def atomic_path(path) -> Path:
     os.close(fd)
     try:
         yield Path(tmp)
+        mask = os.umask(0)
+        os.umask(mask)
+        os.chmod(tmp, 0o666 & ~mask)
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):

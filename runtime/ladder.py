@@ -19,9 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from derive.effects import ORDERS, effects_of_order
+from derive.effects import ORDERS
 
-from .scene import MAX_MODES, METHODS, Modes, Scene
+from .scene import MAX_MODES, METHODS, Scene
 
 
 __all__ = ["Config", "Ladder", "Run", "run_config", "configure", "errors", "OUTPUTS", "ALL_METHODS",
@@ -80,31 +80,30 @@ def _is_beam(scene: Scene) -> bool:
 
 
 def configure(scene: Scene, cfg: Config, *, t_end: float | None = None, n_out: int | None = None) -> Scene:
-    """The scene with the configuration applied (and optionally a shorter grid).
+    """The scene with the configuration applied (and optionally a shorter grid),
+    validated like a scene file (``Scene.replace``).
 
-    ``effects`` are set to those of the order; ``atol`` keeps the scene's
-    ratio ``atol / rtol``.  Changing the mode count needs a zero initial
-    deflection (``q0``, ``qd0`` all zero; they become ``()``): a nonzero one has
-    no meaning in another basis, and a ``ValueError`` says so.
+    ``effects`` are those of the order; ``atol`` keeps the scene's ratio
+    ``atol / rtol``.  Changing the mode count needs a zero initial deflection
+    (``q0``, ``qd0`` all zero): a nonzero one has no meaning in another basis,
+    and a ``ValueError`` says so.
     """
     if cfg.order not in ORDERS:
         raise ValueError(f"unknown model order {cfg.order!r}; expected one of {ORDERS}")
     if cfg.method not in METHODS:
         raise ValueError(f"unknown integrator {cfg.method!r}; expected one of {METHODS}")
     m = scene.motion
-    if (cfg.Nx, cfg.Ny) != (scene.modes.Nx, scene.modes.Ny):
-        if any(m.q0) or any(m.qd0):
-            raise ValueError(f"scene {scene.name!r} starts from a nonzero deflection (motion.q0/qd0): "
-                             "its initial state is tied to its modes, so the mode count cannot be changed")
-        m = dataclasses.replace(m, q0=(), qd0=())
+    if (cfg.Nx, cfg.Ny) != (scene.modes.Nx, scene.modes.Ny) and (any(m.q0) or any(m.qd0)):
+        raise ValueError(f"scene {scene.name!r} starts from a nonzero deflection (motion.q0/qd0): "
+                         "its initial state is tied to its modes, so the mode count cannot be changed")
     integ = scene.integrator
     ratio = integ.atol / integ.rtol if integ.rtol > 0 else 1e-2
-    integ = dataclasses.replace(integ, method=cfg.method, rtol=float(cfg.rtol), atol=float(cfg.rtol * ratio))
-    tg = scene.time
+    changes = {"model.order": cfg.order, "model.effects": None, "modes.Nx": cfg.Nx, "modes.Ny": cfg.Ny,
+               "integrator.method": cfg.method, "integrator.rtol": float(cfg.rtol),
+               "integrator.atol": float(cfg.rtol * ratio)}
     if t_end is not None:
-        tg = dataclasses.replace(tg, t_end=float(t_end), n_out=int(n_out or tg.n_out))
-    return dataclasses.replace(scene, order=cfg.order, effects=effects_of_order(cfg.order),
-                               modes=Modes(cfg.Nx, cfg.Ny), motion=m, integrator=integ, time=tg)
+        changes.update({"time.t_end": float(t_end), "time.n_out": int(n_out or scene.time.n_out)})
+    return scene.replace(changes)
 
 
 @dataclass(frozen=True)

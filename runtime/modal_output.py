@@ -6,8 +6,12 @@ import io
 import json
 from pathlib import Path
 
-from .files import write_bytes
+from ._version import __version__
 from .modal import ModalResult
+from .outdir import ResultDir
+from .provenance import provenance
+from .result import dumps
+from .signals import StopFlag, stop_requests
 
 __all__ = ["loci_csv", "write_modal_outputs"]
 
@@ -46,11 +50,15 @@ def loci_csv(result: ModalResult, tracked: bool) -> bytes:
 
 
 def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = None,
-                        csv: bool | None = None, nodal: dict | None = None) -> dict:
-    """Write the results of a sweep into ``out_dir`` (created), every file atomically.
+                        csv: bool | None = None, nodal: dict | None = None,
+                        stop: StopFlag | None = None) -> dict:
+    """Write the results of a sweep into ``out_dir`` as one set (``runtime.outdir``:
+    the folder then holds this sweep's files and no other's).
 
-    * ``loci_sorted.csv``, ``loci_tracked.csv``  frequencies per spin (csv)
+    * ``scene.toml``    the validated scene, when the sweep came from one
+    * ``summary.json``  what was swept and how the result was made (version, software, machine, command)
     * ``events.json``   model, criterion, events, chains (always)
+    * ``loci_sorted.csv``, ``loci_tracked.csv``  frequencies per spin (csv)
     * ``loci.png``      the first n frequencies versus gamma, events marked (Fig. 6 style)
     * ``loci_tracked.png``  MAC-tracked loci coloured by parity
     * ``nodal_mode<k>.png`` nodal-line panels of sorted mode k across spins (Figs. 7-9)
@@ -59,21 +67,37 @@ def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = No
     ``plots`` / ``csv`` default to the scene's [output] flags (True without a
     scene); ``nodal`` maps 1-based mode -> list of spins (default: the modes of
     the events at spins around each event, see ``modal_plots.default_nodal_plan``).
-    Returns {name: path}."""
+    A stop signal while writing is held until the data files are written (the
+    plots are then left out; ``stop`` tells the caller).  Returns {name: path}."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     o = getattr(result.scene, "output", None)
     plots = (o.plots if o is not None else True) if plots is None else plots
     csv = (o.csv if o is not None else True) if csv is None else csv
-    written = {}
-    if csv:
-        for tracked, fname in ((False, "loci_sorted.csv"), (True, "loci_tracked.csv")):
-            write_bytes(out / fname, loci_csv(result, tracked))
-            written[fname] = out / fname
-    write_bytes(out / "events.json",
-                  (json.dumps(result.summary(), indent=2, allow_nan=False) + "\n").encode())
-    written["events.json"] = out / "events.json"
-    if plots:
-        from . import modal_plots as MP
-        written.update(MP.write_plots(result, out, nodal=nodal, writer=write_bytes))
-    return written
+    names = []
+    with stop_requests(stop) as stop, ResultDir(out) as rd:
+        seen = stop.count
+        if result.scene is not None:
+            rd.write_text("scene.toml", result.scene.to_toml(
+                header=f"scene of a rotplate {__version__} modal sweep; `rotplate modes scene.toml` reproduces it"))
+        rd.write_text("summary.json", dumps(_summary(result)))
+        rd.write_text("events.json", json.dumps(result.summary(), indent=2, allow_nan=False) + "\n")
+        if csv:
+            for tracked, fname in ((False, "loci_sorted.csv"), (True, "loci_tracked.csv")):
+                rd.write_bytes(fname, loci_csv(result, tracked))
+        if plots and stop.count == seen:
+            from . import modal_plots as MP
+            MP.write_plots(result, rd.staging, nodal=nodal, writer=lambda path, data: rd.write_bytes(path.name, data))
+        names = list(rd.written)
+    return {name: out / name for name in names}
+
+
+def _summary(result: ModalResult) -> dict:
+    p = result.problem
+    return {"scene": result.name, "kind": "modal", "status": "ok",
+            "sweep": {"gamma_min": float(result.gamma[0]), "gamma_max": float(result.gamma[-1]),
+                      "n_gamma": int(result.gamma.size), "n_freq": result.n_freq, "track": result.track},
+            "model": {"Nx": p.Nx, "Ny": p.Ny, "sigma": p.sigma, "delta": p.delta, "mu": p.mu,
+                      "order": p.order, "T_star": result.T_star},
+            "events": len(result.events), "notes": list(result.notes),
+            "parameters": result.scene.to_dict() if result.scene is not None else None,
+            "rotplate": provenance(kernel=None)}

@@ -180,6 +180,12 @@ class Model:
     def tip_shape(self) -> np.ndarray:
         return tip_shape(self.Nx, self.Ny)
 
+    def kernel_info(self) -> dict:
+        """Which compiled kernel this model runs: variant, effects, motion, module, flags."""
+        return {"variant": self.variant.prefix, "variant_id": self.variant.id, "motion": self.motion,
+                "effects": list(self.effects), "module": self.module.__name__,
+                "cflags": list(_build.CFLAGS)}
+
 
 def build_model(body, hub: Hub, Nx: int, Ny: int, order: str = "hoc", motion: str = "free",
                 effects=None) -> Model:

@@ -1,55 +1,91 @@
-"""Result files of a time-domain run.
+"""Result files of a time-domain run, written as one consistent set.
 
-``write_result(result, out_dir)`` writes, each file atomically:
+``write_result(result, out_dir)`` writes, as one transaction
+(:class:`runtime.outdir.ResultDir`: the folder holds this run's files and no
+other run's):
 
+* ``scene.toml``      the validated scene; ``rotplate run scene.toml`` reproduces the result;
+* ``summary.json``    status, peak deflection and when, checks, step and RHS counts, the
+                      physical parameters and how the run was made (version, commit,
+                      kernel, software, machine, command);
+* ``timing.json``     wall and CPU time, start time, load average (the only file that
+                      differs between two runs of the same scene on the same machine);
 * ``trajectory.npz``  all arrays (``t, theta, Omega, q, qd, tip, T, U, E, H, tau, power, work``);
-* ``trajectory.csv``  the same with one column per modal coordinate;
-* ``summary.json``    status, peak deflection and when, checks, drift, wall time, RHS evaluations;
+* ``trajectory.csv``  the same, one column per quantity and mode, units in the column
+                      names (``tip_m``, ``q1_m``), readable by ``pandas.read_csv`` as is;
+* ``trajectory.nc``   NetCDF (``[output] netcdf = true``): ``Result.to_xarray()``;
 * ``tip.png``, ``energy.png``  tip deflection and energies versus time.
+
+Everything but ``timing.json`` is a function of the scene and the machine: the
+same scene gives the same bytes.
 """
 from __future__ import annotations
 
 import io
-import json
-from pathlib import Path
+import zipfile
 
 import numpy as np
 
-from .files import atomic_path, save_figure, write_text
-from .simulate import Result
+from .outdir import ResultDir
+from .result import SERIES, Result, dumps
+from .signals import StopFlag, stop_requests
 
-ARRAYS = ("t", "theta", "Omega", "tip", "T", "U", "E", "H", "tau", "power", "work")
+__all__ = ["write_result", "npz_bytes", "csv_text"]
 
-
-def write_result(res: Result, out_dir, csv: bool = True, plots: bool = True) -> list[Path]:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    with atomic_path(out / "trajectory.npz") as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, q=res.q, qd=res.qd, **{k: getattr(res, k) for k in ARRAYS},
-                     status=res.status, message=res.message)
-    written.append(out / "trajectory.npz")
-    if csv:
-        written.append(write_text(out / "trajectory.csv", _csv(res)))
-    written.append(write_text(out / "summary.json", json.dumps(res.summary(), indent=1) + "\n"))
-    if plots and res.t.size > 1:
-        written += _plots(res, out)
-    return written
+_ZIP_DATE = (1980, 1, 1, 0, 0, 0)      # fixed: the archive must not depend on the clock
 
 
-def _csv(res: Result) -> str:
-    J = res.q.shape[1]
-    cols = [getattr(res, k) for k in ARRAYS] + [res.q[:, j] for j in range(J)] + [res.qd[:, j] for j in range(J)]
-    head = [f"{k} [{res.units[k]}]" for k in ARRAYS] + [f"q{j} [m]" for j in range(J)] + \
-        [f"qd{j} [m/s]" for j in range(J)]
-    buf = io.StringIO()
-    buf.write(f"# scene {res.scene.name}: status {res.status}. {res.message}\n")
-    np.savetxt(buf, np.column_stack(cols), delimiter=",", header=",".join(head), comments="", fmt="%.12g")
+def npz_bytes(arrays: dict) -> bytes:
+    """``numpy.savez`` content with fixed member dates (byte-identical for equal arrays)."""
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_STORED) as zf:
+        for name, value in arrays.items():
+            member = io.BytesIO()
+            np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+            zf.writestr(zipfile.ZipInfo(f"{name}.npy", date_time=_ZIP_DATE), member.getvalue())
     return buf.getvalue()
 
 
-def _plots(res: Result, out: Path) -> list[Path]:
+def csv_text(columns: dict) -> str:
+    """A header line of names and one line per row; each number in the shortest
+    form that reads back to the same float (Python's ``repr``)."""
+    names = list(columns)
+    rows = zip(*(np.asarray(columns[n], dtype=float).tolist() for n in names))
+    return ",".join(names) + "\n" + "".join(",".join(map(repr, row)) + "\n" for row in rows)
+
+
+def write_result(res: Result, out_dir, csv: bool = True, plots: bool = True, netcdf: bool = False,
+                 stop: StopFlag | None = None) -> list[str]:
+    """Write the run's files into ``out_dir`` as one set; returns their names.
+
+    A stop signal during the writing is held until the essential files are in
+    place (the plots are then left out); ``stop`` (a :class:`StopFlag`) tells
+    the caller it arrived (``stop.count`` grows).  Raises :class:`runtime.outdir.OutputError` when the
+    files cannot be written (the folder's previous content is then unchanged)."""
+    with stop_requests(stop) as stop, ResultDir(out_dir) as rd:
+        seen = stop.count                     # a signal that stopped the run does not cut this short
+        rd.write_text("scene.toml", res.scene.to_toml(header=_scene_header(res)))
+        rd.write_text("summary.json", dumps(res.summary()))
+        rd.write_text("timing.json", dumps(res.timing()))
+        rd.write_bytes("trajectory.npz", npz_bytes(
+            {"q": res.q, "qd": res.qd, **{k: getattr(res, k) for k in SERIES},
+             "status": np.array(res.status), "message": np.array(res.message)}))
+        if csv:
+            rd.write_text("trajectory.csv", csv_text(res.columns()))
+        if netcdf:
+            res.to_xarray().to_netcdf(rd.path("trajectory.nc"), engine="h5netcdf")
+        if plots and res.t.size > 1 and stop.count == seen:
+            _plots(res, rd)
+        return list(rd.written)
+
+
+def _scene_header(res: Result) -> str:
+    p = res.provenance or {}
+    return (f"scene of a rotplate {p.get('version', '')} run ({res.status}); "
+            f"`rotplate run scene.toml` reproduces it\ncommand: {p.get('command', '')}")
+
+
+def _plots(res: Result, rd: ResultDir) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -57,11 +93,12 @@ def _plots(res: Result, out: Path) -> list[Path]:
     title = f"{res.scene.name} ({res.scene.order}, {res.scene.modes.Nx}x{res.scene.modes.Ny} modes)"
     if res.status != "ok":
         title += f": {res.status} at t = {res.t_stop:.3g} s"
+    where = "w(a, b/2)" if res.scene.body.structure == "plate" else "w(L)"
     fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
     ax.plot(res.t, res.tip)
-    ax.set(xlabel="t [s]", ylabel="w(a, b/2) [m]", title=title)
+    ax.set(xlabel="t [s]", ylabel=f"{where} [m]", title=title)
     ax.grid(alpha=0.3)
-    paths = [save_figure(fig, out / "tip.png", dpi=120)]
+    fig.savefig(rd.path("tip.png"), dpi=120, metadata={"Software": None})
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
     ax.plot(res.t, res.T, label="T (kinetic)")
@@ -71,6 +108,5 @@ def _plots(res: Result, out: Path) -> list[Path]:
     ax.set(xlabel="t [s]", ylabel="energy [J]", title=title)
     ax.legend()
     ax.grid(alpha=0.3)
-    paths.append(save_figure(fig, out / "energy.png", dpi=120))
+    fig.savefig(rd.path("energy.png"), dpi=120, metadata={"Software": None})
     plt.close(fig)
-    return paths

@@ -49,8 +49,13 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib  # type: ignore[no-redef]
+
 from .errors import SceneError
-from .scene_reader import read_scene, read_toml
+from .scene_reader import default_effects, read_scene, read_toml
 from .scene_reader import body_effects  # noqa: F401  (public)
 from .scene_sections import (FREE_MOTIONS, KINDS, MAX_MODES, MAX_N_OUT, METHODS,  # noqa: F401
                              MOTION_PARAMETERS, MOTION_TABLES, MOTION_TYPES, PRESCRIBED_MOTIONS,
@@ -59,7 +64,8 @@ from .scene_sections import (FREE_MOTIONS, KINDS, MAX_MODES, MAX_N_OUT, METHODS,
 
 __all__ = [
     "Scene", "Plate", "Beam", "Hub", "Modes", "Motion", "TimeGrid", "Integrator", "Output", "Modal",
-    "load_scene", "scene_from_dict", "cli_error_exit", "SceneError", "body_effects",
+    "load_scene", "scene_from_dict", "validated", "apply_changes", "parse_assignments",
+    "cli_error_exit", "SceneError", "body_effects",
     "KINDS", "MOTION_TYPES", "PRESCRIBED_MOTIONS", "TORQUE_MOTIONS", "FREE_MOTIONS",
     "MOTION_PARAMETERS", "METHODS", "TRACKS", "MAX_MODES", "MAX_N_OUT",
 ]
@@ -111,15 +117,31 @@ class Scene:
         d["hub"] = _hub_dict(self)
         d["modes"] = {"Nx": self.modes.Nx, "Ny": self.modes.Ny}
         if self.kind == "time":
-            d["model"] = {"order": self.order, "effects": list(self.effects)}
+            d["model"] = {"order": self.order}
+            if self.effects != default_effects(self.order, self.body.structure):
+                d["model"]["effects"] = list(self.effects)
             d["motion"] = _motion_dict(self.motion)
             d["time"] = dict(vars(self.time))
             d["integrator"] = dict(vars(self.integrator))
         else:
             d["modal"] = _modal_dict(self)
         d["output"] = {"dir": str(self.output.dir), "plots": self.output.plots,
-                       "csv": self.output.csv}
+                       "csv": self.output.csv, "netcdf": self.output.netcdf}
         return d
+
+    def replace(self, changes: dict | None = None) -> "Scene":
+        """A validated copy with dotted fields changed, e.g.
+        ``scene.replace({"motion.tau0": 30, "modes.Nx": 5})``; a value ``None``
+        removes the field (its default applies).  Raises SceneError (one line
+        naming the field) exactly as a scene file with those values would."""
+        return scene_from_dict(apply_changes(self.to_dict(), changes or {}, self.source),
+                               source=self.source, default_name=self.name)
+
+    def to_toml(self, header: str = "") -> str:
+        """The scene as a TOML file that loads back to an equal scene."""
+        import tomli_w
+        lines = "".join(f"# {line}\n" for line in header.splitlines())
+        return lines + tomli_w.dumps(self.to_dict())
 
 
 def _hub_dict(scene: Scene) -> dict:
@@ -140,7 +162,10 @@ def _motion_dict(m: Motion) -> dict:
         d[MOTION_TABLES[m.type]] = list(m.table_values)
     if not m.prescribed:
         d["Omega0"] = m.Omega0
-    d.update(q0=list(m.q0), qd0=list(m.qd0), theta0=m.theta0)
+    for key in ("q0", "qd0"):         # zero (the default) for any mode count: left out
+        if any(getattr(m, key)):
+            d[key] = list(getattr(m, key))
+    d["theta0"] = m.theta0
     return d
 
 
@@ -165,16 +190,21 @@ def _modal_dict(scene: Scene) -> dict:
 # ---------------------------------------------------------------------------
 
 
-def load_scene(path, kind: str | None = None, command: str | None = None) -> Scene:
+def load_scene(path, kind: str | None = None, command: str | None = None,
+               changes: dict | None = None) -> Scene:
     """Read, parse and validate the TOML scene file at ``path`` (str or Path).
 
     Raises SceneError (one readable line) for a missing, unreadable or
     malformed file and for any invalid content; with ``kind`` ("time" or
     "modal") also for a scene of the other kind (``command`` names who needs
-    it, e.g. "`run`", in the message).
+    it, e.g. "`run`", in the message).  ``changes``: dotted fields set before
+    validation (the command line's ``--set``), validated like the file.
     """
     source = str(path)
     data = read_toml(Path(path), source)
+    if changes:
+        source = f"{source} with --set {', '.join(f'{k}={v!r}' for k, v in changes.items())}"
+        data = apply_changes(data, changes, source)
     scene = scene_from_dict(data, source=source, default_name=Path(path).stem)
     if kind is not None and scene.kind != kind:
         other = {"time": "`run`", "modal": "`modes`"}[scene.kind]
@@ -183,14 +213,70 @@ def load_scene(path, kind: str | None = None, command: str | None = None) -> Sce
     return scene
 
 
-def scene_from_dict(d, source: str = "<dict>", default_name: str | None = None) -> Scene:
+def scene_from_dict(d, source: str = "<dict>", default_name: str | None = None, *,
+                    check_output: bool = True) -> Scene:
     """Validate a parsed scene mapping (as from tomllib) and build the Scene.
 
     source:       named in error messages (a file path or ``"<dict>"``).
     default_name: scene name when [scene] name is absent; defaults to the stem
                   of ``source`` (``"scene"`` for ``"<dict>"``).
+    check_output: also check that ``output.dir`` could be created and written.
     """
-    return Scene(**read_scene(d, source, default_name))
+    return Scene(**read_scene(d, source, default_name, check_output=check_output))
+
+
+def validated(scene: Scene) -> Scene:
+    """``scene`` checked again as a scene file would be (a Scene edited with
+    ``dataclasses.replace`` may hold values no file could); raises SceneError."""
+    if not isinstance(scene, Scene):
+        raise TypeError(f"expected a runtime.Scene, got {type(scene).__name__}")
+    return scene_from_dict(scene.to_dict(), source=scene.source, default_name=scene.name,
+                           check_output=False)
+
+
+def apply_changes(d: dict, changes: dict, source: str = "<dict>") -> dict:
+    """A copy of the scene mapping ``d`` with dotted fields (``"motion.tau0"``) set
+    (or removed, for the value ``None``)."""
+    import copy
+    out = copy.deepcopy(d)
+    for dotted, value in changes.items():
+        parts = str(dotted).split(".")
+        if len(parts) < 2 or not all(p.strip() for p in parts):
+            raise SceneError("is not a field: write it as section.key, e.g. motion.tau0",
+                             field=str(dotted), source=source)
+        table = out
+        for part in parts[:-1]:
+            if not isinstance(table.get(part, {}), dict):
+                raise SceneError(f"is not a field: {part} is a value, not a section",
+                                 field=str(dotted), source=source)
+            table = table.setdefault(part, {})
+        if value is None:
+            table.pop(parts[-1], None)
+        else:
+            table[parts[-1]] = value
+    return out
+
+
+def parse_assignments(texts) -> dict:
+    """``["motion.tau0=30", "model.order=foac"]`` (the command line's ``--set``) ->
+    ``{"motion.tau0": 30, "model.order": "foac"}``.  A value is read as a TOML value
+    (``30``, ``1e-6``, ``true``, ``[0.0, 1.0]``, ``"text"``); one that is not valid
+    TOML is taken as a bare string (``foac``)."""
+    out = {}
+    for text in texts or ():
+        key, sep, raw = str(text).partition("=")
+        if not sep or not key.strip():
+            raise SceneError(f"--set {text!r} is not of the form section.key=value "
+                             "(e.g. --set motion.tau0=30)", source="command line")
+        out[key.strip()] = _toml_value(raw.strip())
+    return out
+
+
+def _toml_value(raw: str):
+    try:
+        return tomllib.loads(f"v = {raw}")["v"]
+    except (tomllib.TOMLDecodeError, ValueError, RecursionError):
+        return raw
 
 
 # ---------------------------------------------------------------------------

@@ -35,8 +35,8 @@ class _Range:
 
 
 def _num(x: float) -> str:
-    """Compact number for range texts: 0, 0.5, 1e-14."""
-    return str(int(x)) if float(x).is_integer() and abs(x) < 1e6 else repr(x)
+    """Compact number for range texts: 0, 0.5, 1e-14, 1e+06."""
+    return str(int(x)) if float(x).is_integer() and abs(x) < 1e6 else f"{x:g}"
 
 
 _FINITE = _Range()
@@ -105,7 +105,10 @@ class _Section:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             self.fail(key, f"has the wrong type: expected a number, got {_type_name(value)} "
                       f"({need})", value)
-        x = float(value)
+        try:
+            x = float(value)
+        except OverflowError:           # an integer literal beyond the float range
+            self.fail(key, f"is out of range: it exceeds the largest float ({need})", value)
         if not math.isfinite(x):
             self.fail(key, f"is not finite: {need}", x)
         if not allowed.contains(x):

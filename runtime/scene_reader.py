@@ -8,7 +8,6 @@ the first problem is reported; the order of the checks is described in
 from __future__ import annotations
 
 import difflib
-import os
 import re
 from dataclasses import replace
 from pathlib import Path
@@ -21,7 +20,8 @@ except ModuleNotFoundError:  # Python 3.10
 from derive.effects import EFFECTS, ORDERS, effects_of_order
 
 from .errors import SceneError
-from .scene_sections import (_BEAM_TEXT, _KIND_SECTIONS, _MOTION_COMMON, _NAME_RE, _PARAMETER_TEXT,
+from .outdir import path_problem
+from .scene_sections import (DEFAULT_MAX_STEPS, MAX_GAMMA, MAX_MAX_STEPS, MIN_STEP_REL, _BEAM_TEXT, _KIND_SECTIONS, _MOTION_COMMON, _NAME_RE, _PARAMETER_TEXT,
                              _PLATE_TEXT, _SECTION_KEYS, KINDS, MAX_MODES, MAX_N_OUT, METHODS,
                              MOTION_PARAMETERS, MOTION_TABLES, MOTION_TYPES, PRESCRIBED_MOTIONS,
                              TRACKS, Beam, Hub, Integrator, Modal, Modes, Motion, Output, Plate,
@@ -30,7 +30,7 @@ from .scene_sections import (_BEAM_TEXT, _KIND_SECTIONS, _MOTION_COMMON, _NAME_R
 from .scene_fields import (_NON_NEGATIVE, _POISSON, _POSITIVE, _FINITE, _Range, _Section, _suggest,
                            _type_name)
 
-__all__ = ["read_toml", "read_scene", "body_effects"]
+__all__ = ["read_toml", "read_scene", "body_effects", "default_effects"]
 
 
 def read_toml(path: Path, source: str) -> dict:
@@ -42,8 +42,8 @@ def read_toml(path: Path, source: str) -> dict:
         if not path.exists():
             raise SceneError("no such scene file" + _file_suggestion(path), source=source)
         raw = path.read_bytes()
-    except OSError as e:
-        raise SceneError(f"cannot be read: {e.strerror or e}", source=source) from None
+    except (OSError, ValueError) as e:          # ValueError: a NUL byte in the path
+        raise SceneError(f"cannot be read: {getattr(e, 'strerror', None) or e}", source=source) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError as e:
@@ -53,6 +53,10 @@ def read_toml(path: Path, source: str) -> dict:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise _toml_error(e, source) from None
+    except RecursionError:
+        raise SceneError("invalid TOML: arrays or tables are nested too deeply", source=source) from None
+    except ValueError as e:        # e.g. an integer beyond Python's digit limit
+        raise SceneError(f"invalid TOML: {' '.join(str(e).split())}", source=source) from None
 
 
 def _file_suggestion(path: Path) -> str:
@@ -78,7 +82,8 @@ def _toml_error(e: Exception, source: str) -> SceneError:
     return SceneError(f"invalid TOML: {msg}", source=source, line=line, column=col)
 
 
-def read_scene(d, source: str = "<dict>", default_name: str | None = None) -> dict:
+def read_scene(d, source: str = "<dict>", default_name: str | None = None, *,
+               check_output: bool = True) -> dict:
     """Validate a parsed scene mapping (as from tomllib): the keyword arguments
     of :class:`runtime.scene.Scene` (its checked parts).
 
@@ -99,10 +104,10 @@ def read_scene(d, source: str = "<dict>", default_name: str | None = None) -> di
     description = head.string("description", default="")
     _check_sections_of_kind(d, kind, source)
     build = _build_time_scene if kind == "time" else _build_modal_scene
-    return build(d, source, name, kind, description)
+    return build(d, source, name, kind, description, check_output)
 
 
-def _build_time_scene(d, source, name, kind, description) -> dict:
+def _build_time_scene(d, source, name, kind, description, check_output=True) -> dict:
     """The sections of a kind = "time" scene, checked in order."""
     plate, beam = _read_body(d, source)
     hub = _read_hub(_Section("hub", d, source))
@@ -111,14 +116,14 @@ def _build_time_scene(d, source, name, kind, description) -> dict:
                                  "beam" if beam is not None else "plate")
     motion = _read_motion(_Section("motion", d, source), modes)
     time = _read_time(_Section("time", d, source))
-    integrator = _read_integrator(_Section("integrator", d, source))
-    output = _read_output(_Section("output", d, source), name)
+    integrator = _read_integrator(_Section("integrator", d, source), time)
+    output = _read_output(_Section("output", d, source), name, check_output)
     return dict(name=name, kind=kind, description=description, order=order, effects=effects,
                 plate=plate, hub=hub, modes=modes, motion=motion, time=time, integrator=integrator,
                 output=output, modal=None, source=source, beam=beam)
 
 
-def _build_modal_scene(d, source, name, kind, description) -> dict:
+def _build_modal_scene(d, source, name, kind, description, check_output=True) -> dict:
     """The sections of a kind = "modal" scene, checked in order."""
     plate_section = _Section("plate", d, source)
     plate = _read_plate(plate_section) if plate_section.present else None
@@ -126,7 +131,7 @@ def _build_modal_scene(d, source, name, kind, description) -> dict:
     hub = _read_hub(hub_section)
     modes = _read_modes(_Section("modes", d, source))
     modal = _read_modal(_Section("modal", d, source), plate, hub, hub_section, modes)
-    output = _read_output(_Section("output", d, source), name)
+    output = _read_output(_Section("output", d, source), name, check_output)
     return dict(name=name, kind=kind, description=description, order="foac",
                 effects=effects_of_order("foac"), plate=plate, hub=hub, modes=modes, motion=None,
                 time=None, integrator=None, output=output, modal=modal, source=source)
@@ -242,6 +247,12 @@ def body_effects(structure: str) -> tuple[str, ...]:
     from .build import equations
     have = set(equations(structure)["effects"])
     return tuple(n for n in EFFECTS if n in have)
+
+
+def default_effects(order: str, structure: str = "plate") -> tuple[str, ...]:
+    """The effects a model order keeps for a structure (catalog order)."""
+    have = body_effects(structure)
+    return tuple(e for e in effects_of_order(order) if e in have)
 
 
 def _read_model(s: "_Section", structure: str = "plate") -> tuple[str, tuple[str, ...]]:
@@ -366,52 +377,47 @@ def _read_time(s: "_Section") -> TimeGrid:
                                     default=2001))
 
 
-def _read_integrator(s: "_Section") -> Integrator:
-    """[integrator]: method, rtol in [1e-14, 1e-1], atol in (0, 1], max_step >= 0."""
+def _read_integrator(s: "_Section", time: TimeGrid) -> Integrator:
+    """[integrator]: method, rtol in [1e-14, 1e-1], atol in (0, 1], max_step = 0 or a
+    step the integrator can take and its budget allows, max_steps, max_wall_time >= 0."""
     s.check_keys()
-    return Integrator(
+    integ = Integrator(
         method=s.choice("method", METHODS, "integration method", default="dop853"),
         rtol=s.number("rtol", "relative tolerance rtol", _Range(1e-14, 1e-1), default=1e-8),
         atol=s.number("atol", "absolute tolerance atol", _Range(0.0, 1.0, lo_open=True),
                       default=1e-10),
         max_step=s.number("max_step", "maximum step max_step [s] (0 = unlimited)",
-                          _NON_NEGATIVE, default=0.0))
+                          _NON_NEGATIVE, default=0.0),
+        max_steps=s.integer("max_steps", "step budget max_steps", 1, MAX_MAX_STEPS,
+                            default=DEFAULT_MAX_STEPS),
+        max_wall_time=s.number("max_wall_time", "wall-time budget max_wall_time [s] (0 = unlimited)",
+                               _NON_NEGATIVE, default=0.0))
+    if integ.max_step:
+        floor = MIN_STEP_REL * time.t_end
+        if integ.max_step < floor:
+            s.fail("max_step", f"is below the smallest step the integrator resolves over "
+                   f"t_end = {time.t_end:g} s ({MIN_STEP_REL:g} t_end = {floor:.3g} s): give 0 "
+                   "(unlimited) or a step of at least that", integ.max_step)
+        need = time.t_end / integ.max_step
+        if need > integ.max_steps:
+            s.fail("max_step", f"needs at least {need:.3g} steps over t_end = {time.t_end:g} s, more "
+                   f"than the step budget integrator.max_steps = {integ.max_steps}: raise max_step "
+                   "or max_steps", integ.max_step)
+    return integ
 
 
-def _read_output(s: "_Section", name: str) -> Output:
-    """[output]: dir (default out/<name>, must be creatable), plots, csv."""
+def _read_output(s: "_Section", name: str, check: bool = True) -> Output:
+    """[output]: dir (default out/<name>, must be creatable), plots, csv, netcdf."""
     s.check_keys()
     raw = s.string("dir", default=None)
     if raw is not None and not raw.strip():
         s.fail("dir", "is empty: give a directory path, e.g. \"out/my_scene\"", raw)
     directory = Path(raw) if raw is not None else Path("out") / name
-    problem = _unwritable_reason(directory)
+    problem = path_problem(raw if raw is not None else directory) if check else None
     if problem:
-        s.fail("dir", problem, str(directory))
+        s.fail("dir", problem, raw if raw is not None else str(directory))
     return Output(dir=directory, plots=s.boolean("plots", default=True),
-                  csv=s.boolean("csv", default=True))
-
-
-def _unwritable_reason(directory: Path) -> str | None:
-    """Why ``directory`` could not be created or written, else None.  Creates nothing:
-    checks the directory itself if it exists, else its nearest existing parent."""
-    path = Path(os.path.abspath(directory))
-    if path.exists():
-        if not path.is_dir():
-            return "exists and is not a directory: choose a directory path for outputs"
-        if not os.access(path, os.W_OK | os.X_OK):
-            return "is not writable: choose a directory you can write to"
-        return None
-    parent = path.parent
-    while not parent.exists() and parent != parent.parent:
-        parent = parent.parent
-    if not parent.is_dir():
-        return (f"cannot be created: {parent} is a file, not a directory; choose a "
-                "directory path for outputs")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        return (f"cannot be created: its nearest existing parent {parent} is not writable; "
-                "choose a directory you can write to")
-    return None
+                  csv=s.boolean("csv", default=True), netcdf=s.boolean("netcdf", default=False))
 
 
 def _read_modal(s: "_Section", plate: Plate | None, hub: Hub, hub_section: "_Section",
@@ -469,19 +475,25 @@ def _modal_spins(s: "_Section", plate: Plate | None) -> tuple[tuple[float, ...],
         s.fail(given[1], f"conflicts with modal.{given[0]}: give only one of gamma, "
                "gamma_range, Omega", s.table[given[1]])
     if given[0] == "gamma":
-        return _spin_list(s, "gamma", "dimensionless spins gamma"), None
+        return _spin_list(s, "gamma", "dimensionless spins gamma", _GAMMA), None
     if given[0] == "gamma_range":
         return _gamma_range(s), None
     if plate is None:
         s.fail("Omega", "needs a dimensional [plate] to convert rad/s into gamma = Omega T*; "
                "give modal.gamma instead", s.table["Omega"])
-    omega = _spin_list(s, "Omega", "spin speeds Omega [rad/s]")
+    top = MAX_GAMMA / plate.T_star
+    omega = _spin_list(s, "Omega", f"spin speeds Omega [rad/s] (gamma = Omega T* <= {MAX_GAMMA:g}, "
+                       f"T* = {plate.T_star:.4g} s)", _Range(0.0, top))
     return tuple(w * plate.T_star for w in omega), omega
 
 
-def _spin_list(s: "_Section", key: str, what: str) -> tuple[float, ...]:
-    """Non-empty, strictly increasing list of spins >= 0."""
-    values = s.number_list(key, what, _NON_NEGATIVE)
+#: Dimensionless spins of a sweep.
+_GAMMA = _Range(0.0, MAX_GAMMA)
+
+
+def _spin_list(s: "_Section", key: str, what: str, allowed: _Range) -> tuple[float, ...]:
+    """Non-empty, strictly increasing list of spins within ``allowed``."""
+    values = s.number_list(key, what, allowed)
     if not values:
         s.fail(key, f"is empty: {what} needs at least one value", [])
     for i in range(1, len(values)):
@@ -494,13 +506,13 @@ def _spin_list(s: "_Section", key: str, what: str) -> tuple[float, ...]:
 def _gamma_range(s: "_Section") -> tuple[float, ...]:
     """gamma_range = [start, stop, n]: n evenly spaced spins, 0 <= start < stop, n in 2..10^5."""
     raw = s.table["gamma_range"]
-    shape = "must be [start, stop, n] with 0 <= start < stop and an integer n in 2..100000"
+    shape = f"must be [start, stop, n] with 0 <= start < stop <= {MAX_GAMMA:g} and an integer n in 2..100000"
     if not isinstance(raw, list) or len(raw) != 3:
         s.fail("gamma_range", shape, raw)
     items = _Section.of_table("modal.gamma_range", dict(zip(("[0]", "[1]", "[2]"), raw)),
                               s.source, joiner="")
-    start = items.number("[0]", "sweep start", _NON_NEGATIVE)
-    stop = items.number("[1]", "sweep stop", _NON_NEGATIVE)
+    start = items.number("[0]", "sweep start", _GAMMA)
+    stop = items.number("[1]", "sweep stop", _GAMMA)
     n = items.integer("[2]", "number of spins n", 2, 100000)
     if not stop > start:
         s.fail("gamma_range[1]", f"is not greater than the start {start!r}: " + shape, stop)

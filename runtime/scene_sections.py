@@ -30,6 +30,18 @@ MAX_MODES = 12
 
 MAX_N_OUT = 10 ** 6
 
+#: Default and largest step budget of an integration (step attempts, accepted + rejected).
+DEFAULT_MAX_STEPS = 10 ** 7
+MAX_MAX_STEPS = 10 ** 10
+
+#: Smallest step of the integrators relative to the time scale of the run (t_end):
+#: below it t + h no longer resolves h (runtime.simulate uses the same number).
+MIN_STEP_REL = 1e-14
+
+#: Largest dimensionless spin gamma of a modal sweep (beyond, gamma^2 times the
+#: centrifugal matrices swamps the bending stiffness by more than the precision).
+MAX_GAMMA = 1e6
+
 METHODS = ("dopri5", "dop853", "radau", "bdf", "scipy-rk45", "scipy-dop853")
 TRACKS = ("mac", "sorted")
 
@@ -90,8 +102,8 @@ _SECTION_KEYS = {
     "motion": ("type", "Omega_s", "T", "Omega", "Omega0", "Omega1", "tau0", "tau", "t",
                "q0", "qd0", "theta0"),
     "time": ("t_end", "n_out"),
-    "integrator": ("method", "rtol", "atol", "max_step"),
-    "output": ("dir", "plots", "csv"),
+    "integrator": ("method", "rtol", "atol", "max_step", "max_steps", "max_wall_time"),
+    "output": ("dir", "plots", "csv", "netcdf"),
     "modal": ("sigma", "mu", "delta", "gamma", "gamma_range", "Omega", "n_freq", "track"),
 }
 
@@ -272,22 +284,28 @@ class TimeGrid:
 @dataclass(frozen=True)
 class Integrator:
     """ODE integrator: method (one of METHODS), relative/absolute tolerances,
-    max_step [s] (0.0 = unlimited)."""
+    max_step [s] (0.0 = unlimited); budgets: max_steps step attempts (every
+    method) and max_wall_time [s] (0.0 = unlimited; a run that uses it up ends
+    as ``stopped``)."""
 
     method: str = "dop853"
     rtol: float = 1e-8
     atol: float = 1e-10
     max_step: float = 0.0
+    max_steps: int = DEFAULT_MAX_STEPS
+    max_wall_time: float = 0.0
 
 
 @dataclass(frozen=True)
 class Output:
     """Where and what to write: dir (relative paths are relative to the working
-    directory at run time; not created at load time), plots, csv."""
+    directory at run time; not created at load time), plots, csv, netcdf
+    (``trajectory.nc``, time scenes)."""
 
     dir: Path
     plots: bool = True
     csv: bool = True
+    netcdf: bool = False
 
 
 @dataclass(frozen=True)

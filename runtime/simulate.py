@@ -3,35 +3,49 @@
 ``simulate(scene)`` builds the kernel variant the scene calls for (its model
 order or effect set, and its motion: prescribed ``Omega(t)`` integrates only
 ``q``; a torque-driven or free hub integrates ``theta`` too), integrates, and
-returns a :class:`Result` with named arrays, the physics checks and a status.
+returns a :class:`runtime.result.Result` with named arrays, the physics
+checks, a status and the run's provenance.
 
 Integrators (``scene.integrator.method``):
 
 * ``dopri5``, ``dop853``: the C integrator of ``runtime/csrc/ode.c`` calling
-  the C right-hand side directly (no Python per step); run in chunks so that
-  progress is shown and Ctrl-C keeps what was computed;
+  the C right-hand side directly (no Python per step).  It pauses every few
+  hundred steps (a count fixed by the mode number, never by the clock) so
+  that progress is shown and a stop signal is noticed; a paused run resumes
+  exactly, so the trajectory and the step and evaluation counts are the same
+  bits however it was split, whatever the load of the machine;
 * ``scipy-rk45``, ``scipy-dop853``, ``radau``, ``bdf``: SciPy's ``OdeSolver``
   classes (stepped as ``solve_ivp`` would, keeping the samples reached when a
   run fails or is interrupted) with the same C right-hand side called through
   cffi; the implicit ``radau``/``bdf`` get the analytic Jacobian generated from the derived
   residual Jacobian (``system_jacobian``).
 
-A model that leaves its domain is a result, not a crash: the run stops with
-``status = "diverged"``, the time and the cause in words (mass matrix no
-longer positive definite, tip deflection beyond the plate length, non-finite
-state, step size collapse), and the trajectory up to that point.
+Every method has the same budgets: at most ``integrator.max_steps`` step
+attempts and, if set, ``integrator.max_wall_time`` seconds.
+
+A run always ends as a result with one of the statuses of
+:data:`runtime.result.STATUSES`: ``ok``; ``diverged`` when the model left its
+domain (mass matrix no longer positive definite, tip deflection beyond
+``DIVERGENCE_LENGTHS`` body lengths, non-finite state, a step collapse where
+the mass matrix is singular or the deflection has left the model's validity);
+``failed`` when the integrator could not go on although the model is fine;
+``stopped`` when a budget ran out; ``interrupted`` by Ctrl-C, SIGTERM or
+SIGHUP.  The trajectory up to that point is kept in every case.
 """
 from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from .drive import Drive
 from .model import Model, build_model
-from .scene import Scene
+from .provenance import provenance
+from .result import UNITS, Result  # noqa: F401  (Result is public here too)
+from .scene import Scene, validated
+from .scene_sections import MIN_STEP_REL
+from .signals import StopFlag, stop_requests
 
 C_METHODS = {"dopri5": 0, "dop853": 1}
 SCIPY_METHODS = {"scipy-rk45": "RK45", "scipy-dop853": "DOP853", "radau": "Radau", "bdf": "BDF"}
@@ -44,73 +58,15 @@ CHECK_FACTOR = 1e4
 #: beyond one length, which the ``deflection_validity`` check reports).
 DIVERGENCE_LENGTHS = 10.0
 
-UNITS = {"t": "s", "theta": "rad", "Omega": "rad/s", "Omegadot": "rad/s^2", "q": "m", "qd": "m/s",
-         "tip": "m", "T": "J", "U": "J", "E": "J", "H": "kg m^2/s", "tau": "N m", "power": "W",
-         "work": "J"}
+
+# ode.h status codes
+_OK, _RHS_FAILED, _NONFINITE, _STEP_COLLAPSE, _MAX_STEPS, _CHECK_FAILED, _BAD_INPUT, _NO_MEMORY, _PAUSED = range(9)
 
 
-@dataclass
-class Result:
-    """Outcome of one simulation.
-
-    Arrays (rows = output times): ``t`` [s], ``theta`` [rad], ``Omega``
-    [rad/s], ``q`` (n, J) [m], ``qd`` (n, J) [m/s], ``tip`` = w(a, b/2) (plate) or w(L) (beam) [m],
-    ``T``, ``U``, ``E = T + U`` [J], ``H`` hub angular momentum [kg m^2/s],
-    ``tau`` hub torque (applied, or needed by a prescribed motion) [N m],
-    ``power = tau Omega`` [W], ``work`` = its integral from 0 [J].
-    status: ``ok``, ``diverged``, ``interrupted`` or ``failed``.
-    """
-
-    scene: Scene
-    status: str
-    message: str
-    t: np.ndarray
-    theta: np.ndarray
-    Omega: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    tip: np.ndarray = None
-    T: np.ndarray = None
-    U: np.ndarray = None
-    E: np.ndarray = None
-    H: np.ndarray = None
-    tau: np.ndarray = None
-    power: np.ndarray = None
-    work: np.ndarray = None
-    t_stop: float = 0.0
-    nfev: int = 0
-    nstep: int = 0
-    wall_time: float = 0.0
-    checks: dict = field(default_factory=dict)
-    diagnostics: dict = field(default_factory=dict)
-    units: dict = field(default_factory=lambda: dict(UNITS))
-
-    @property
-    def peak_tip(self) -> tuple[float, float]:
-        """(max |w(a, b/2)| [m], time of it [s]) over the computed trajectory."""
-        if self.tip is None or self.tip.size == 0:
-            return float("nan"), float("nan")
-        k = int(np.argmax(np.abs(self.tip)))
-        return float(abs(self.tip[k])), float(self.t[k])
-
-    @property
-    def warnings(self) -> list[str]:
-        return [c["message"] for c in self.checks.values() if not c["passed"]]
-
-    def summary(self) -> dict:
-        peak, t_peak = self.peak_tip
-        return {
-            "scene": self.scene.name, "status": self.status, "message": self.message,
-            "order": self.scene.order, "effects": list(self.scene.effects),
-            "modes": [self.scene.modes.Nx, self.scene.modes.Ny],
-            "method": self.scene.integrator.method, "rtol": self.scene.integrator.rtol,
-            "atol": self.scene.integrator.atol,
-            "t_end": self.scene.time.t_end, "t_stop": self.t_stop,
-            "peak_tip_deflection": peak, "peak_tip_time": t_peak,
-            "wall_time": self.wall_time, "rhs_evaluations": self.nfev, "steps": self.nstep,
-            "checks": self.checks, "warnings": self.warnings, "diagnostics": self.diagnostics,
-            "units": self.units,
-        }
+def _pause_steps(J: int) -> int:
+    """Steps between two looks at progress and stop signals: about a tenth of a
+    second of work at any mode count (an evaluation costs ~ J^2), fixed by J alone."""
+    return int(min(4000, max(8, 4e5 / (J + 1) ** 2)))
 
 
 # ---------------------------------------------------------------------------
@@ -198,100 +154,104 @@ class _System:
             text += f": the effective hub inertia fell to {hub:.3g} kg m^2 (from {self._hub0:.3g})"
         return text
 
-    def diverged_message(self, status: int, code: int, t: float, y: np.ndarray | None = None) -> str:
+    def ending(self, status: int, code: int, t: float, y: np.ndarray | None = None) -> tuple[str, str]:
+        """(status word, message) of a run that stopped with an ode.h ``status``."""
         a = self.scene.body.length
-        if status in (2, 3) and y is not None:
-            why = self.mass_diagnosis(y)
-            if why:
-                return f"{why} at t = {t:.6g} s: the model has left its domain"
-        if status == 1 and code == 1:
-            return (f"mass matrix no longer positive definite at t = {t:.6g} s "
-                    f"(pivot {self.ctx.fail_pivot}): the model has left its domain")
-        if status == 5:
-            return (f"tip deflection grew beyond {DIVERGENCE_LENGTHS:g} body lengths "
-                    f"(|w| > {DIVERGENCE_LENGTHS * a:g} m) at t = {t:.6g} s: the solution is unbounded")
-        if status == 2:
-            return f"state became non-finite at t = {t:.6g} s"
-        if status == 3:
-            return (f"step size collapsed at t = {t:.6g} s: the solution blows up there "
-                    "(or the problem is too stiff for an explicit method)")
-        if status == 4:
-            return f"step budget exhausted at t = {t:.6g} s"
-        return f"integration failed at t = {t:.6g} s (status {status}, code {code})"
+        if status == _RHS_FAILED and code == 1:
+            return "diverged", (f"mass matrix no longer positive definite at t = {t:.6g} s "
+                                f"(pivot {self.ctx.fail_pivot}): the model has left its domain")
+        if status == _CHECK_FAILED:
+            return "diverged", (f"tip deflection grew beyond {DIVERGENCE_LENGTHS:g} body lengths "
+                                f"(|w| > {DIVERGENCE_LENGTHS * a:g} m) at t = {t:.6g} s: the solution is unbounded")
+        why = self.mass_diagnosis(y) if y is not None else None
+        if why:
+            return "diverged", f"{why} at t = {t:.6g} s: the model has left its domain"
+        if status == _NONFINITE:
+            return "diverged", f"state became non-finite at t = {t:.6g} s: the solution is unbounded"
+        if status == _STEP_COLLAPSE:
+            tip = self.tip_of(y) if y is not None else 0.0
+            floor = MIN_STEP_REL * max(abs(t), self.scene.time.t_end)
+            if abs(tip) > a:
+                return "diverged", (f"step size collapsed below {floor:.2g} s at t = {t:.6g} s with the tip "
+                                    f"deflection at {abs(tip):.3g} m, beyond the body length {a:g} m: "
+                                    "the solution blows up there")
+            return "failed", (f"step size collapsed below {floor:.2g} s at t = {t:.6g} s while the model "
+                              "stayed in its domain: the problem is too stiff for an explicit method "
+                              "there (try radau or bdf) or the drive is not smooth enough")
+        if status == _MAX_STEPS:
+            return "stopped", (f"step budget of {self.scene.integrator.max_steps} step attempts "
+                               f"(integrator.max_steps) used up at t = {t:.6g} s")
+        return "failed", f"integration failed at t = {t:.6g} s (status {status}, code {code})"
+
+    def tip_of(self, y: np.ndarray) -> float:
+        q = y[:self.J] if self.prescribed else y[1:self.J + 1]
+        return float(q @ self._tip)
 
 
-def _integrate_c(system: _System, t_out: np.ndarray, method: str, rtol: float, atol: float,
-                 max_step: float, progress: bool):
-    """Chunked C integration. Returns (t, Y, status, message, nfev, nstep)."""
+def _wall_budget_message(seconds: float, t: float) -> str:
+    return f"wall-time budget of {seconds:g} s (integrator.max_wall_time) used up at t = {t:.6g} s"
+
+
+def _interrupt_message(stop: StopFlag, t: float) -> str:
+    return f"interrupted by {stop.name} at t = {t:.6g} s"
+
+
+def _integrate_c(system: _System, t_out: np.ndarray, integ, progress: bool, stop: StopFlag):
+    """C integration in exactly resumed pauses. Returns (t, Y, status, message, nfev, nstep)."""
     ffi, lib = system.ffi, system.lib
     n = system.n
     y = system.initial_state()
     Y = np.empty((t_out.size, n))
     Y[0] = y
+    fsal = np.zeros(n)
     opt = ffi.new("ode_options *")
-    opt.method = C_METHODS[method]
-    opt.rtol, opt.atol, opt.h0, opt.max_step = rtol, atol, 0.0, max_step
-    opt.min_step_rel, opt.max_steps = 1e-14, 2_000_000
+    opt.method = C_METHODS[integ.method]
+    opt.rtol, opt.atol, opt.h0, opt.max_step = integ.rtol, integ.atol, 0.0, integ.max_step
+    opt.min_step_rel = MIN_STEP_REL
+    opt.pause_steps = _pause_steps(system.J)
+    opt.fsal = ffi.cast("double *", fsal.ctypes.data)
     st = ffi.new("ode_stats *")
-    k, t, chunk = 1, float(t_out[0]), 1
+    k, t = 1, float(t_out[0])
     status, message = "ok", ""
+    t_wall = time.perf_counter()
     bar = _progress(t_out[-1], progress)
     yp = ffi.cast("double *", y.ctypes.data)
-    with _sigint_flag() as interrupted:
-        try:
-            while k < t_out.size:
-                m = min(chunk, t_out.size - k)
-                t0 = time.perf_counter()
-                rows = lib.system_integrate(system.ctx, t, yp, m,
-                                            ffi.cast("const double *", t_out[k:].ctypes.data),
-                                            ffi.cast("double *", Y[k:].ctypes.data), opt, st)
-                elapsed = time.perf_counter() - t0
-                k += max(int(rows), 0)
-                bar.update(st.t - t)
-                t = st.t
-                if st.status != 0:
-                    status = "diverged"
-                    message = system.diverged_message(st.status, st.code, st.t, y)
-                    if st.t > t_out[k - 1]:     # keep the last accepted state too
-                        Y = np.vstack([Y[:k], y[None, :]])
-                        t_rows = np.concatenate([t_out[:k], [st.t]])
-                        return t_rows, Y, status, message, st.nfev, st.nstep
-                    break
-                if interrupted:
-                    status, message = "interrupted", f"interrupted by the user at t = {t:.6g} s"
-                    break
-                opt.h0 = st.h
-                # chunks of ~0.2 s wall time: responsive to Ctrl-C, negligible overhead
-                chunk = int(min(max(chunk * min(4.0, 0.2 / max(elapsed, 1e-4)), 1), 1 << 16))
-        finally:
-            bar.close()
+    try:
+        while k < t_out.size:
+            left = integ.max_steps - st.nstep
+            if left <= 0:
+                status, message = system.ending(_MAX_STEPS, 0, t)
+                break
+            opt.max_steps = left
+            rows = lib.system_integrate(system.ctx, t, yp, t_out.size - k,
+                                        ffi.cast("const double *", t_out[k:].ctypes.data),
+                                        ffi.cast("double *", Y[k:].ctypes.data), opt, st)
+            k += max(int(rows), 0)
+            bar.update(st.t - t)
+            t = st.t
+            opt.resume = 1
+            if st.status not in (_OK, _PAUSED):
+                status, message = system.ending(st.status, st.code, st.t, y)
+                break
+            if stop:
+                status, message = "interrupted", _interrupt_message(stop, t)
+                break
+            if integ.max_wall_time and time.perf_counter() - t_wall > integ.max_wall_time and k < t_out.size:
+                status, message = "stopped", _wall_budget_message(integ.max_wall_time, t)
+                break
+    finally:
+        bar.close()
+    if status != "ok" and st.t > t_out[k - 1]:          # keep the last accepted state too
+        return (np.concatenate([t_out[:k], [st.t]]), np.vstack([Y[:k], y[None, :]]), status, message,
+                st.nfev, st.nstep)
     return t_out[:k], Y[:k], status, message, st.nfev, st.nstep
 
 
-class _sigint_flag:
-    """Turn Ctrl-C into a flag while C integrates, so the chunk that was
-    running is kept (a KeyboardInterrupt raised on return would lose it)."""
-
-    def __enter__(self):
-        import signal
-        import threading
-        self.flag, self.old = [], None
-        if threading.current_thread() is threading.main_thread():
-            self.old = signal.signal(signal.SIGINT, lambda *_: self.flag.append(True))
-        return self.flag
-
-    def __exit__(self, *exc):
-        import signal
-        if self.old is not None:
-            signal.signal(signal.SIGINT, self.old)
-        return False
-
-
-def _integrate_scipy(system: _System, t_out, method, rtol, atol, max_step, progress):
+def _integrate_scipy(system: _System, t_out, integ, progress: bool, stop: StopFlag):
     """SciPy's OdeSolver (``SCIPY_METHODS``) stepped here rather than through
-    ``solve_ivp``, so that a right-hand-side failure or Ctrl-C keeps every
-    output sample reached so far (and the last accepted state).  Output
-    samples come from each step's dense output, as with ``solve_ivp(t_eval=)``.
+    ``solve_ivp``, so that a right-hand-side failure, a budget or a stop signal
+    keeps every output sample reached so far (and the last accepted state).
+    Output samples come from each step's dense output, as with ``solve_ivp(t_eval=)``.
     Returns (t, Y, status, message, nfev, nstep)."""
     import scipy.integrate
 
@@ -317,25 +277,39 @@ def _integrate_scipy(system: _System, t_out, method, rtol, atol, max_step, progr
         return J
 
     y0 = system.initial_state()
-    implicit = {"jac": jac} if method in ("radau", "bdf") else {}
+    implicit = {"jac": jac} if integ.method in ("radau", "bdf") else {}
     ts, Ys = [float(t_out[0])], [y0]
     last = None                      # last accepted (t, y) beyond the last output sample
     status, message, nstep, k = "ok", "", 0, 1
+    t_now = float(t_out[0])
+    t_wall = time.perf_counter()
     bar = _progress(t_out[-1], progress)
     try:
-        solver = getattr(scipy.integrate, SCIPY_METHODS[method])(
-            f, float(t_out[0]), y0, float(t_out[-1]), rtol=rtol, atol=atol,
-            max_step=max_step or np.inf, **implicit)
+        solver = getattr(scipy.integrate, SCIPY_METHODS[integ.method])(
+            f, float(t_out[0]), y0, float(t_out[-1]), rtol=integ.rtol, atol=integ.atol,
+            max_step=integ.max_step or np.inf, **implicit)
         while solver.status == "running":
+            if nstep >= integ.max_steps:
+                status, message = system.ending(_MAX_STEPS, 0, t_now)
+                break
+            if integ.max_wall_time and time.perf_counter() - t_wall > integ.max_wall_time:
+                status, message = "stopped", _wall_budget_message(integ.max_wall_time, t_now)
+                break
+            if stop:
+                status, message = "interrupted", _interrupt_message(stop, t_now)
+                break
             t_prev = solver.t
             msg = solver.step()
             if solver.status == "failed":
-                status = "diverged"
-                message = f"{SCIPY_METHODS[method]} stopped at t = {solver.t:.6g} s: {msg}"
-                why = system.mass_diagnosis(np.asarray(solver.y))
+                y = np.asarray(solver.y)
+                why = system.mass_diagnosis(y)
+                tip = system.tip_of(y)
+                status = "diverged" if why or abs(tip) > system.scene.body.length else "failed"
+                message = f"{SCIPY_METHODS[integ.method]} stopped at t = {solver.t:.6g} s: {msg}"
                 message += f"; {why}" if why else ""
                 break
             nstep += 1
+            t_now = solver.t
             bar.update(solver.t - t_prev)
             j = int(np.searchsorted(t_out, solver.t, side="right"))
             if j > k:
@@ -345,13 +319,10 @@ def _integrate_scipy(system: _System, t_out, method, rtol, atol, max_step, progr
                 k = j
             last = (solver.t, np.array(solver.y)) if solver.t > ts[-1] else None
     except _Stop:
-        status = "diverged"
-        message = system.diverged_message(1, failure["code"], failure["t"])
-    except KeyboardInterrupt:
-        status, message = "interrupted", f"interrupted by the user at t = {ts[-1]:.6g} s"
+        status, message = system.ending(_RHS_FAILED, failure["code"], failure["t"])
     finally:
         bar.close()
-    n = min(len(ts), len(Ys))                    # an interrupt may land between the two extends
+    n = min(len(ts), len(Ys))
     ts, Ys = ts[:n], Ys[:n]
     if status != "ok" and last is not None and last[0] > ts[-1]:   # keep the last accepted state too
         ts.append(float(last[0]))
@@ -360,7 +331,7 @@ def _integrate_scipy(system: _System, t_out, method, rtol, atol, max_step, progr
 
 
 def _progress(total: float, enabled: bool):
-    """tqdm bar shown only for runs longer than a few seconds."""
+    """tqdm bar shown only on a terminal and only for runs longer than a few seconds."""
     if enabled:
         try:
             from tqdm import tqdm
@@ -378,26 +349,43 @@ def _progress(total: float, enabled: bool):
     return _Null()
 
 
-def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None) -> Result:
-    """Integrate a time-domain scene; see the module docstring."""
+def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None,
+             command: str | None = None, stop: StopFlag | None = None) -> Result:
+    """Integrate a time-domain scene; see the module docstring.
+
+    ``scene`` is validated again (a scene edited with ``dataclasses.replace``
+    cannot reach the integrator unchecked: ``runtime.SceneError``).
+    ``command``: the command line recorded in the provenance (default ``sys.argv``).
+    Ctrl-C, SIGTERM and SIGHUP end the run early with status ``interrupted``
+    (``Result.stop_signal`` tells which) instead of raising; ``stop``: a
+    :class:`runtime.signals.StopFlag` of the caller's to share (a flag already
+    set stops the run at its first pause)."""
     if scene.kind != "time":
         raise ValueError(f"scene {scene.name!r} is a {scene.kind} scene; use runtime.modal")
+    scene = validated(scene)
     model = model or _model_for(scene)
     system = _System(scene, model)
     integ = scene.integrator
     t_out = np.linspace(0.0, scene.time.t_end, scene.time.n_out)
-    t0 = time.perf_counter()
+    started, t0, c0 = time.time(), time.perf_counter(), time.process_time()
     run = _integrate_c if integ.method in C_METHODS else _integrate_scipy
-    t, Y, status, message, nfev, nstep = run(system, t_out, integ.method, integ.rtol, integ.atol,
-                                             integ.max_step, progress)
-    wall = time.perf_counter() - t0
-    res = _observables(system, t, Y)
-    res.status, res.message, res.nfev, res.nstep, res.wall_time = status, message, int(nfev), int(nstep), wall
-    res.t_stop = float(t[-1]) if t.size else 0.0
+    with stop_requests(stop) as stop:
+        t, Y, status, message, nfev, nstep = run(system, t_out, integ, progress, stop)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        res, complete = _observables(system, t, Y, stop)
+    if not complete and status == "ok":
+        status, message = "interrupted", (f"interrupted by {stop.name} while computing the energies; "
+                                          f"kept t <= {res.t[-1]:.6g} s" if res.t.size else
+                                          f"interrupted by {stop.name}")
+    res.status, res.message, res.nfev, res.nstep = status, message, int(nfev), int(nstep)
+    res.wall_time, res.cpu_time, res.started = wall, cpu, started
+    res.stop_signal = stop.signum
+    res.t_stop = float(res.t[-1]) if res.t.size else 0.0
     res.checks = physics_checks(res, system.drive.free_from, integ.rtol)
     res.checks["deflection_validity"] = _validity(res, scene.body.length)
     if integ.method in C_METHODS and res.nstep:
         res.diagnostics["stiffness"] = stiffness_diagnosis(model, res)
+    res.provenance = provenance(kernel=model.kernel_info(), command=command)
     return res
 
 
@@ -439,26 +427,35 @@ def stiffness_diagnosis(model: Model, res: Result) -> dict:
             if limited else f"explicit steps resolve the highest mode (h*omega = {ratio:.2g})"}
 
 
-def _observables(system: _System, t: np.ndarray, Y: np.ndarray) -> Result:
+def _observables(system: _System, t: np.ndarray, Y: np.ndarray, stop: StopFlag) -> tuple[Result, bool]:
+    """Energies, momentum, torque and tip deflection at the samples; stops early
+    (returning ``complete = False`` and the samples done) when a stop signal arrives
+    while they are computed (one that stopped the integration does not cut them short)."""
     model, scene = system.model, system.scene
     theta, q, Omega, qd = system.split(Y)
     n = t.size
     value, rate, integral = system.drive(t) if n else (np.zeros(0),) * 3
     if system.prescribed:
         theta, Omega = integral + scene.motion.theta0, value
-        tau = np.empty(n)
-        for k in range(n):
+    tau = np.empty(n) if system.prescribed else value
+    T, U, H = np.empty(n), np.empty(n), np.empty(n)
+    done, seen = n, stop.count
+    for k in range(n):
+        if k % 256 == 0 and stop.count > seen:
+            done = k
+            break
+        if system.prescribed:
             code, d = system.rhs(t[k], Y[k])
             tau[k] = model.hub_torque(q[k], qd[k], d[system.J:], value[k], rate[k]) if code == 0 else np.nan
-    else:
-        tau = value
-    T = np.array([model.kinetic_energy(q[k], qd[k], Omega[k]) for k in range(n)])
-    U = np.array([model.strain_energy(q[k]) for k in range(n)])
-    H = np.array([model.hub_momentum(q[k], qd[k], Omega[k]) for k in range(n)])
-    power = tau * Omega
-    work = _cumulative_integral(t, power)
-    return Result(scene, "ok", "", t, theta, Omega, q, qd, tip=q @ model.tip_shape(), T=T, U=U,
-                  E=T + U, H=H, tau=tau, power=power, work=work)
+        T[k] = model.kinetic_energy(q[k], qd[k], Omega[k])
+        U[k] = model.strain_energy(q[k])
+        H[k] = model.hub_momentum(q[k], qd[k], Omega[k])
+    s = slice(0, done)
+    power = tau[s] * Omega[s]
+    work = _cumulative_integral(t[s], power)
+    res = Result(scene, "ok", "", t[s], theta[s], Omega[s], q[s], qd[s], tip=q[s] @ model.tip_shape(),
+                 T=T[s], U=U[s], E=T[s] + U[s], H=H[s], tau=tau[s], power=power, work=work)
+    return res, done == n
 
 
 def _cumulative_integral(t: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -492,12 +489,19 @@ def physics_checks(res: Result, free_from: float | None, rtol: float) -> dict:
         E, H = res.E[sel], res.H[sel]
         bound = CHECK_FACTOR * rtol
         checks["energy_drift"] = _check(f"energy drift while the hub turns freely (t >= {free_from:g} s)",
-                                        np.max(np.abs(E - E[0])) / abs(E[0]), bound)
+                                        _relative(np.max(np.abs(E - E[0])), np.max(np.abs(E))), bound)
         # relative to the largest momentum of the run: a full sine pulse returns H to ~0
-        H_scale = max(np.max(np.abs(res.H)), 1e-300)
         checks["momentum_drift"] = _check(f"angular momentum drift while the hub turns freely (t >= {free_from:g} s)",
-                                          np.max(np.abs(H - H[0])) / H_scale, bound)
+                                          _relative(np.max(np.abs(H - H[0])), np.max(np.abs(res.H))), bound)
     return checks
+
+
+def _relative(change: float, scale: float) -> float:
+    """``change / scale``; 0 when nothing changes at all (a plate at rest has no
+    energy to drift), inf when something changes against a zero scale."""
+    if change == 0.0:
+        return 0.0
+    return float(change / scale) if scale > 0.0 else math.inf
 
 
 def _check(what: str, value: float, bound: float) -> dict:

@@ -102,9 +102,10 @@ def test_ctrl_c_keeps_the_trajectory_so_far(tmp_path, method):
     time.sleep(8.0)
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 0, stderr
+    assert proc.returncode == 128 + signal.SIGINT, stderr     # the shell's convention
+    assert "Traceback" not in stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "interrupted"
+    assert summary["status"] == "interrupted" and "SIGINT" in summary["message"]
     assert 0.0 < summary["t_stop"] < 600.0
     data = np.load(out / "trajectory.npz")
     assert data["t"][-1] == summary["t_stop"] and np.all(np.isfinite(data["q"]))

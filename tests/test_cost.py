@@ -138,12 +138,12 @@ def test_write_csv_json_figures(report, tmp_path):
     files = report.write(tmp_path)
     names = {p.name for p in files}
     assert {"cost.csv", "cost.json", "cost_work_precision.png", "cost_modes.png"} <= names
-    text = (tmp_path / "cost.csv").read_text()
-    assert "# machine:" in text and "repeats" in text
-    lines = [ln for ln in text.splitlines() if not ln.startswith("#")]
-    assert lines[0].split(",") == list(C.CSV_COLUMNS)
-    assert len(lines) == 1 + len(report.runs)
+    import pandas as pd
+    table = pd.read_csv(tmp_path / "cost.csv")                 # no options: one header line
+    assert list(table.columns) == list(C.CSV_COLUMNS) and len(table) == len(report.runs)
+    assert "repeats" in table.columns and (table["repeats"] >= 1).all()
     summary = json.loads((tmp_path / "cost.json").read_text())
+    assert "wall, cpu" in summary["columns"]
     assert summary["advice"]["verified"] is True
     assert summary["machine"]["cores"] >= 1 and summary["repeats"] == 1
     for p in files:
@@ -197,9 +197,9 @@ def test_cli_cost_writes_and_prints(report, tmp_path, monkeypatch, capsys):
         seen.update(scene=scene.name, tolerance=tolerance, output=output, quick=quick)
         return report
     monkeypatch.setattr(C, "cost", fake_cost)
-    ns = argparse.Namespace(scene=str(ROOT / "scenes" / "torque60_hoc.toml"), out=str(tmp_path / "c"),
-                            tolerance=TOL, output="peak", quick=True)
-    assert C.cli_cost(ns) == 0
+    ns = argparse.Namespace(tolerance=TOL, output="peak", quick=True)
+    scene = runtime.load_scene(ROOT / "scenes" / "torque60_hoc.toml")
+    assert C.cli_cost(ns, scene=scene, out=tmp_path / "c") == 0
     out = capsys.readouterr().out
     assert seen == {"scene": "torque60_hoc", "tolerance": TOL, "output": "peak", "quick": True}
     assert "advice: tolerance 0.05" in out and "diverged" in out

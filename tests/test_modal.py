@@ -304,7 +304,7 @@ def test_write_outputs(tmp_path):
     p = modal_problem(5, 7, 1.0, 2.0, 0.3)
     r = modal_sweep(p, np.round(np.linspace(12.0, 16.0, 41), 10), 6, name="tail")
     out = write_modal_outputs(r, tmp_path / "o", nodal={4: [14.4, 14.5]})
-    names = {"loci_sorted.csv", "loci_tracked.csv", "events.json", "loci.png",
+    names = {"summary.json", "loci_sorted.csv", "loci_tracked.csv", "events.json", "loci.png",
              "loci_tracked.png", "nodal_mode4.png", "nodal_overlay_mode4.png"}
     assert names <= set(out)
     files = sorted(x.name for x in (tmp_path / "o").iterdir())
@@ -320,7 +320,9 @@ def test_write_outputs(tmp_path):
     assert ev["model"]["Nx"] == 5 and ev["criterion"]["REL_GAP_ABRUPT"] == 0.01
     assert (tmp_path / "o" / "loci.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     only = write_modal_outputs(r, tmp_path / "p", plots=False, csv=False)
-    assert set(only) == {"events.json"}
+    assert set(only) == {"summary.json", "events.json"}
+    again = write_modal_outputs(r, tmp_path / "o", plots=False)        # one set: no stale PNGs
+    assert sorted(x.name for x in (tmp_path / "o").iterdir()) == sorted(again)
 
 
 def test_standard_pencil_without_symmetry():

@@ -14,24 +14,18 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from runtime.build import _cdef_of_header
+
 CSRC = Path(__file__).resolve().parents[1] / "runtime" / "csrc"
 
 ODE_OK, ODE_RHS_FAILED, ODE_NONFINITE, ODE_STEP_COLLAPSE = 0, 1, 2, 3
 ODE_MAX_STEPS, ODE_CHECK_FAILED, ODE_BAD_INPUT = 4, 5, 6
 METHODS = {"DOPRI5": 0, "DOP853": 1}
 
-CDEF = """
-typedef int (*ode_rhs)(void *ctx, double t, const double *y, double *dydt);
-typedef int (*ode_check)(void *ctx, double t, const double *y);
-typedef struct { int method; double rtol, atol; double h0; double max_step;
-                 double min_step_rel; long max_steps; } ode_options;
-typedef struct { long nfev, nstep, naccept, nreject; int status; int code;
-                 double t; double h; } ode_stats;
-long ode_integrate(ode_rhs f, ode_check check, void *ctx, int n, double t0,
-                   double *y, long n_out, const double *t_out, double *y_out,
-                   const ode_options *opt, ode_stats *stats);
-const char *ode_status_text(int status);
+ODE_PAUSED = 8
 
+# the declarations of ode.h itself, so the test never drifts from the header
+CDEF = _cdef_of_header((CSRC / "ode.h").read_text()) + """
 int rhs_harmonic(void *, double, const double *, double *);
 int rhs_kepler(void *, double, const double *, double *);
 int rhs_vdp(void *, double, const double *, double *);
@@ -167,7 +161,7 @@ class Integrator:
 
     def run(self, rhs, y0, t_out, *, method="DOP853", rtol=1e-8, atol=None,
             t0=0.0, h0=0.0, max_step=0.0, min_step_rel=1e-14, max_steps=0,
-            check=None, ctx=None, stats=None, store=True):
+            check=None, ctx=None, stats=None, store=True, pause_steps=0):
         ffi, lib = self.ffi, self.lib
         y = np.array(y0, dtype=float)
         t_out = np.ascontiguousarray(np.atleast_1d(t_out), dtype=float)
@@ -176,7 +170,7 @@ class Integrator:
             "method": METHODS[method], "rtol": rtol,
             "atol": rtol if atol is None else atol, "h0": h0,
             "max_step": max_step, "min_step_rel": min_step_rel,
-            "max_steps": max_steps})
+            "max_steps": max_steps, "pause_steps": pause_steps})
         if stats is None:
             stats = self.new_stats()
         rows = lib.ode_integrate(
@@ -483,3 +477,61 @@ def test_thread_safety(ode):
         th.join()
     for got, want in zip(results, expected):
         np.testing.assert_array_equal(got, want)
+
+
+# ---------------------------------------------------------------- pause and resume
+
+def _run_paused(ode, rhs, y0, t_out, pause, **kw):
+    """The same integration in calls of ``pause`` accepted steps, resumed exactly."""
+    ffi, lib = ode.ffi, ode.lib
+    y = np.array(y0, dtype=float)
+    t_out = np.ascontiguousarray(t_out, dtype=float)
+    y_out = np.full((t_out.size, y.size), np.nan)
+    fsal = np.zeros(y.size)
+    opt = ffi.new("ode_options *", {"method": METHODS[kw.get("method", "DOP853")],
+                                    "rtol": kw.get("rtol", 1e-8), "atol": kw.get("rtol", 1e-8),
+                                    "min_step_rel": 1e-14, "pause_steps": pause,
+                                    "fsal": ffi.cast("double *", fsal.ctypes.data)})
+    st = ffi.new("ode_stats *")
+    k, t, calls = 0, 0.0, 0
+    ctx = kw.get("ctx", ffi.NULL)
+    while True:
+        rows = lib.ode_integrate(ffi.addressof(lib, rhs), ffi.NULL, ctx, y.size, t,
+                                 ffi.cast("double *", y.ctypes.data), t_out.size - k,
+                                 ffi.cast("const double *", t_out[k:].ctypes.data),
+                                 ffi.cast("double *", y_out[k:].ctypes.data), opt, st)
+        k += rows
+        t = st.t
+        calls += 1
+        if st.status != ODE_PAUSED:
+            break
+        opt.resume = 1
+    return y_out, y, st, calls
+
+
+@pytest.mark.parametrize("method", ["DOPRI5", "DOP853"])
+@pytest.mark.parametrize("pause", [1, 7, 100])
+def test_paused_run_is_bit_identical_to_one_call(ode, method, pause):
+    """A run split into pauses (the progress/Ctrl-C chunks of runtime.simulate)
+    is the run in one call: same bits, same step and evaluation counts."""
+    mu = ode.mu(5.0)
+    t_out = np.linspace(0.0, 20.0, 57)
+    one = ode.run("rhs_vdp", [2.0, 0.0], t_out, method=method, rtol=1e-7, ctx=mu)
+    y_out, y, st, calls = _run_paused(ode, "rhs_vdp", [2.0, 0.0], t_out, pause, method=method,
+                                      rtol=1e-7, ctx=mu)
+    assert calls >= 2 and st.status == ODE_OK
+    np.testing.assert_array_equal(y_out, one.y_out)
+    np.testing.assert_array_equal(y, one.y)
+    assert (st.nfev, st.nstep, st.naccept, st.nreject) == (one.nfev, one.nstep, one.naccept, one.nreject)
+
+
+def test_resume_needs_its_saved_derivative(ode):
+    opt = ode.ffi.new("ode_options *", {"method": 1, "rtol": 1e-8, "atol": 1e-8, "resume": 1})
+    st = ode.ffi.new("ode_stats *")
+    st.h = 0.1
+    y = np.array([1.0, 0.0])
+    t_out = np.array([1.0])
+    ode.lib.ode_integrate(ode.ffi.addressof(ode.lib, "rhs_harmonic"), ode.ffi.NULL, ode.ffi.NULL, 2, 0.0,
+                          ode.ffi.cast("double *", y.ctypes.data), 1,
+                          ode.ffi.cast("const double *", t_out.ctypes.data), ode.ffi.NULL, opt, st)
+    assert st.status == ODE_BAD_INPUT

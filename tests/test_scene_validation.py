@@ -257,7 +257,7 @@ BAD = [
     pytest.param(with_(M, modal__gamma_range=DEL, modal__gamma=[0.0, 2.0, 1.0]),
                  "modal.gamma[2]", ["strictly increasing"], id="gamma-not-increasing"),
     pytest.param(with_(M, modal__gamma_range=DEL, modal__gamma=[-1.0, 2.0]), "modal.gamma[0]",
-                 [">= 0"], id="gamma-negative"),
+                 ["in [0, 1e+06]"], id="gamma-negative"),
     pytest.param(with_(M, modal__n_freq=36), "modal.n_freq", ["1..35", "J = Nx*Ny = 35"],
                  id="n_freq-above-J"),
     pytest.param(with_(M, modal__track="macc"), "modal.track", ["did you mean 'mac'?"],

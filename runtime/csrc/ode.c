@@ -524,7 +524,8 @@ static int valid_input(ode_rhs f, int n, double t0, const double *y,
         || opt->atol < 0.0 || opt->rtol + opt->atol <= 0.0)
         return 0;
     if (!(opt->h0 >= 0.0) || !isfinite(opt->h0) || !(opt->max_step >= 0.0)
-        || !(opt->min_step_rel >= 0.0) || !isfinite(opt->min_step_rel))
+        || !(opt->min_step_rel >= 0.0) || !isfinite(opt->min_step_rel)
+        || opt->pause_steps < 0 || (opt->resume && !opt->fsal))
         return 0;
     if (!isfinite(t0))
         return 0;
@@ -546,11 +547,19 @@ long ode_integrate(ode_rhs f, ode_check check, void *ctx, int n, double t0,
 {
     if (!stats)
         return -1;
+    const int resume = opt && opt->resume;
+    const double h_resume = stats->h, facold_resume = stats->facold;
+    const int reject_resume = stats->reject;
     stats->status = ODE_OK;
     stats->code = 0;
     stats->t = t0;
-    stats->h = opt ? opt->h0 : 0.0;
-    if (!valid_input(f, n, t0, y, n_out, t_out, opt)) {
+    if (!resume) {
+        stats->h = opt ? opt->h0 : 0.0;
+        stats->facold = 1e-4;
+        stats->reject = 0;
+    }
+    if (!valid_input(f, n, t0, y, n_out, t_out, opt)
+        || (resume && !(h_resume > 0.0 && isfinite(h_resume)))) {
         stats->status = ODE_BAD_INPUT;
         return 0;
     }
@@ -599,10 +608,17 @@ long ode_integrate(ode_rhs f, ode_check check, void *ctx, int n, double t0,
     rhs_caller rc = { f, ctx, n, stats, 0 };
     enum { FAIL_NONE, FAIL_ERROR, FAIL_RHS, FAIL_NONFINITE } fail = FAIL_NONE;
     double t = t0;
-    double h = opt->h0;
+    double h = resume ? h_resume : opt->h0;
+    double facold = resume ? facold_resume : 1e-4;  /* PI controller memory, Hairer's FACOLD */
+    int reject = resume ? reject_resume : 0;
 
-    /* k[0] = f(t0, y0); FSAL keeps k[0] = f(t, y) from then on. */
-    int r = call_rhs(&rc, t, y, k[0]);
+    /* k[0] = f(t0, y0); FSAL keeps k[0] = f(t, y) from then on.  A resumed
+     * call takes it from opt->fsal: the same bits, no extra evaluation. */
+    int r = EV_OK;
+    if (resume)
+        memcpy(k[0], opt->fsal, nn * sizeof *y);
+    else
+        r = call_rhs(&rc, t, y, k[0]);
     if (r != EV_OK) {
         stats->status = (r == EV_RHS) ? ODE_RHS_FAILED : ODE_NONFINITE;
         stats->code = (r == EV_RHS) ? rc.code : 0;
@@ -622,16 +638,15 @@ long ode_integrate(ode_rhs f, ode_check check, void *ctx, int n, double t0,
     h = fmin(h, hmax);
 
     const double facc1 = 1.0 / m->facmin, facc2 = 1.0 / m->facmax;
-    double facold = 1e-4;   /* PI controller memory, Hairer's FACOLD */
-    int reject = 0;
-    long steps = 0;
+    long steps = 0, accepted = 0;
+    const double t_scale = fmax(fabs(t0), fabs(t_end));
 
     for (;;) {
         if (steps >= max_steps) {
             stats->status = ODE_MAX_STEPS;
             break;
         }
-        if (h < min_rel * (fabs(t) + 1.0)) {
+        if (h < min_rel * fmax(fabs(t), t_scale)) {
             /* Report the reason the step kept being cut. */
             stats->status = (fail == FAIL_RHS)         ? ODE_RHS_FAILED
                             : (fail == FAIL_NONFINITE) ? ODE_NONFINITE
@@ -750,11 +765,19 @@ long ode_integrate(ode_rhs f, ode_check check, void *ctx, int n, double t0,
         }
         if (last)
             break;   /* status stays ODE_OK */
+        if (opt->pause_steps > 0 && ++accepted >= opt->pause_steps) {
+            stats->status = ODE_PAUSED;
+            break;
+        }
     }
 
 done:
     stats->t = t;
     stats->h = h;
+    stats->facold = facold;
+    stats->reject = reject;
+    if (opt->fsal)
+        memcpy(opt->fsal, k[0], nn * sizeof *y);
     free(work);
     return nrow;
 }
@@ -770,6 +793,7 @@ const char *ode_status_text(int status)
     case ODE_CHECK_FAILED:  return "check callback stopped the run";
     case ODE_BAD_INPUT:     return "invalid input";
     case ODE_NO_MEMORY:     return "out of memory";
+    case ODE_PAUSED:        return "paused";
     default:                return "unknown status";
     }
 }

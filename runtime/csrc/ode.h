@@ -46,7 +46,9 @@ enum ode_status {
     ODE_MAX_STEPS = 4,      /* more than max_steps step attempts in one call */
     ODE_CHECK_FAILED = 5,   /* check callback returned nonzero               */
     ODE_BAD_INPUT = 6,      /* invalid arguments (nothing was integrated)    */
-    ODE_NO_MEMORY = 7       /* workspace allocation failed                   */
+    ODE_NO_MEMORY = 7,      /* workspace allocation failed                   */
+    ODE_PAUSED = 8          /* pause_steps accepted steps done: resume with  */
+                            /* opt->resume = 1 (not a failure)               */
 };
 
 typedef struct {
@@ -55,10 +57,20 @@ typedef struct {
     double h0;            /* initial step; 0 = automatic (Hairer's hinit),   */
                           /* > 0 resumes with that step (e.g. stats->h)      */
     double max_step;      /* 0 = unlimited                                   */
-    double min_step_rel;  /* step collapse threshold relative to |t|+1, e.g. */
-                          /* 1e-14; values below 4*DBL_EPSILON are raised    */
+    double min_step_rel;  /* step collapse threshold relative to the time    */
+                          /* scale max(|t|, |t_end|), e.g. 1e-14; values     */
+                          /* below 4*DBL_EPSILON are raised                  */
     long max_steps;       /* step attempts (accepted + rejected) per call;   */
                           /* <= 0 means 100000 (Hairer's default NMAX)       */
+    long pause_steps;     /* > 0: return ODE_PAUSED after this many accepted */
+                          /* steps of this call (0: never pause)             */
+    int resume;           /* 1: continue a paused (or completed) call        */
+                          /* exactly where it stopped: step size and step    */
+                          /* controller memory from stats, f(t, y) from fsal */
+                          /* (not re-evaluated), so a run split into pauses  */
+                          /* is bit for bit the run in one call              */
+    double *fsal;         /* NULL or n doubles: f(t, y) at the time reached  */
+                          /* is written here on return, read on resume       */
 } ode_options;
 
 typedef struct {
@@ -68,6 +80,8 @@ typedef struct {
     double t;             /* time reached                                    */
     double h;             /* proposed next step size, so a chunked run can   */
                           /* resume with opt->h0 = stats->h                  */
+    double facold;        /* step controller memory (Hairer's FACOLD)        */
+    int reject;           /* 1 if the last step attempt was rejected         */
 } ode_stats;
 
 /* Integrate y' = f(t, y) from t0 through the output times
