@@ -12,6 +12,14 @@ import sys
 import time
 from pathlib import Path
 
+try:
+    import sympy  # noqa: F401
+except ImportError:
+    print("error: the derivation needs SymPy, which an installed runtime does not: "
+          "pip install 'rotplate[derive]' (the runtime itself reads the emitted generated/ files)",
+          file=sys.stderr)
+    sys.exit(2)
+
 from . import codegen, export, field, lagrange
 
 STRUCTURES = {"plate": field.plate, "beam": field.beam}

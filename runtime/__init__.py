@@ -17,6 +17,7 @@ from .threads import limit_blas_threads
 
 limit_blas_threads()
 
+from ._version import __version__  # noqa: E402
 from .errors import KernelBuildError, SceneError, SimulationError  # noqa: E402
 from .model import Model, build_model, coefficient_arrays, tip_shape  # noqa: E402
 from .scene import Beam, Hub, Plate, Scene, load_scene, scene_from_dict  # noqa: E402
@@ -39,6 +40,6 @@ from . import cost, modal  # noqa: E402
 for _module in (cost, modal):
     _module.__class__ = _CallableModule
 
-__all__ = ["Beam", "Hub", "KernelBuildError", "Model", "Plate", "Result", "Scene", "SceneError",
+__all__ = ["__version__", "Beam", "Hub", "KernelBuildError", "Model", "Plate", "Result", "Scene", "SceneError",
            "SimulationError", "build_model", "coefficient_arrays", "cost", "load_scene", "modal",
            "scene_from_dict", "simulate", "tip_shape"]

@@ -293,6 +293,10 @@ def main(argv=None) -> int:
     except OutputError as err:
         print(f"error: {err}", file=sys.stderr)
         return err.exit_status
+    except BrokenPipeError:           # e.g. `rotplate examples | head`: the reader is gone
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 128 + 13
     except (Interrupted, KeyboardInterrupt) as err:
         signum = getattr(err, "signum", 2)
         print(f"rotplate {args.command}: stopped by {signal_name(signum)} before any result was computed; "

@@ -49,13 +49,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-try:
-    import tomllib
-except ModuleNotFoundError:  # Python 3.10
-    import tomli as tomllib  # type: ignore[no-redef]
-
 from .errors import SceneError
-from .scene_reader import default_effects, read_scene, read_toml
+from .scene_reader import default_effects, read_scene, read_toml, tomllib
 from .scene_reader import body_effects  # noqa: F401  (public)
 from .scene_sections import (FREE_MOTIONS, KINDS, MAX_MODES, MAX_N_OUT, METHODS,  # noqa: F401
                              MOTION_PARAMETERS, MOTION_TABLES, MOTION_TYPES, PRESCRIBED_MOTIONS,

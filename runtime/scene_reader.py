@@ -13,7 +13,7 @@ from dataclasses import replace
 from pathlib import Path
 
 try:
-    import tomllib
+    import tomllib  # novermin  (the standard library from 3.11; tomli below it)
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 

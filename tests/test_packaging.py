@@ -1,0 +1,204 @@
+"""The package as users get it: a wheel installed anywhere, a thin runtime, the
+declared Python versions, one version number, no import cycles."""
+from __future__ import annotations
+
+import ast
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PY = sys.executable
+
+
+def _pyproject() -> dict:
+    from runtime.scene_reader import tomllib
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+# ---------------------------------------------------------------------------
+# the installed wheel
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """A wheel built from this checkout, installed (without extras) into a fresh venv."""
+    tmp = tmp_path_factory.mktemp("wheel")
+    subprocess.run([PY, "-m", "build", "--wheel", "--outdir", str(tmp / "dist"), str(ROOT)],
+                   check=True, capture_output=True, text=True)
+    wheels = list((tmp / "dist").glob("rotplate-*.whl"))
+    assert len(wheels) == 1
+    venv = tmp / "venv"
+    subprocess.run([PY, "-m", "venv", str(venv)], check=True)
+    pip = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", str(wheels[0])],
+                         capture_output=True, text=True)
+    assert pip.returncode == 0, pip.stderr[-2000:]
+    return {"venv": venv, "wheel": wheels[0], "tmp": tmp}
+
+
+def _in_venv(installed, *args, cwd, env=None):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env.update(ROTPLATE_CACHE=str(installed["tmp"] / "kernels"), **(env or {}))
+    return subprocess.run([str(installed["venv"] / "bin" / args[0]), *args[1:]], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_wheel_carries_the_generated_kernels_the_c_sources_and_the_scenes(installed):
+    import zipfile
+    names = set(zipfile.ZipFile(installed["wheel"]).namelist())
+    generated = {p.name for p in (ROOT / "generated").iterdir()}
+    assert {f"runtime/generated/{n}" for n in generated} <= names
+    assert {f"runtime/csrc/{p.name}" for p in (ROOT / "runtime" / "csrc").iterdir()} <= names
+    assert {f"runtime/scenes/{p.name}" for p in (ROOT / "scenes").glob("*.toml")} <= names
+    assert {f"derive/templates/{p.name}" for p in (ROOT / "derive" / "templates").glob("*.j2")} <= names
+    assert any(n.endswith("licenses/LICENSE") for n in names)
+
+
+def test_installed_package_runs_a_shipped_scene_from_any_folder(installed, tmp_path):
+    """`rotplate run --example` from an unrelated folder gives the same bytes as
+    the checkout: same kernel sources, same machine, same trajectory."""
+    args = ["--example", "torque5_hoc", "--set", "time.t_end=0.3", "--set", "modes.Nx=2",
+            "--set", "modes.Ny=2", "--quiet", "--out", "res"]
+    away = tmp_path / "elsewhere"
+    away.mkdir()
+    p = _in_venv(installed, "rotplate", "run", *args, cwd=away)
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((away / "res" / "summary.json").read_text())
+    assert summary["status"] == "ok" and summary["rotplate"]["version"] == _pyproject_version()
+    assert summary["rotplate"]["source"] is None              # no checkout behind an installed wheel
+    here = tmp_path / "checkout"
+    here.mkdir()
+    q = subprocess.run([PY, "-m", "runtime", "run", *args], cwd=here, capture_output=True, text=True,
+                       env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    assert q.returncode == 0, q.stderr
+    assert (away / "res" / "trajectory.npz").read_bytes() == (here / "res" / "trajectory.npz").read_bytes()
+
+
+def test_installed_commands_work_without_sympy(installed, tmp_path):
+    p = _in_venv(installed, "python", "-c", "import importlib.util, runtime, sys; "
+                 "print(importlib.util.find_spec('sympy') is None, 'sympy' in sys.modules)", cwd=tmp_path)
+    assert p.returncode == 0 and p.stdout.split() == ["True", "False"], p.stderr
+    assert _in_venv(installed, "rotplate", "--version", cwd=tmp_path).stdout.strip() == \
+        f"rotplate {_pyproject_version()}"
+    listing = _in_venv(installed, "rotplate", "examples", cwd=tmp_path)
+    assert listing.returncode == 0 and "torque60_hoc" in listing.stdout and "table1_modal" in listing.stdout
+    modes = _in_venv(installed, "rotplate", "modes", "--example", "table1_modal", "--out", "m", cwd=tmp_path)
+    assert modes.returncode == 0, modes.stderr
+    assert (tmp_path / "m" / "loci_sorted.csv").exists()
+    info = _in_venv(installed, "rotplate", "cache", "info", cwd=tmp_path)
+    assert info.returncode == 0 and str(installed["tmp"] / "kernels") in info.stdout
+    derive = _in_venv(installed, "python", "-m", "derive", str(tmp_path / "g"), cwd=tmp_path)
+    assert derive.returncode == 2 and "rotplate[derive]" in derive.stderr and "Traceback" not in derive.stderr
+
+
+def test_pip_install_of_the_source_folder_works_too(installed, tmp_path):
+    p = subprocess.run([str(installed["venv"] / "bin" / "python"), "-m", "pip", "install", "--quiet",
+                        "--no-deps", "--force-reinstall", str(ROOT)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr[-2000:]
+    r = _in_venv(installed, "rotplate", "explain", "--example", "spinup_foac", cwd=tmp_path)
+    assert r.returncode == 0 and "no hub equation" in r.stdout
+
+
+def _pyproject_version() -> str:
+    from runtime._version import __version__
+    return __version__
+
+
+# ---------------------------------------------------------------------------
+# the runtime, statically
+
+
+def test_import_runtime_does_not_import_sympy():
+    """The derivation is the build step; the runtime reads what it emitted."""
+    p = subprocess.run([PY, "-c", "import sys, runtime; runtime.load_scene('scenes/torque60_hoc.toml'); "
+                        "print(sorted(m for m in sys.modules if m.split('.')[0] in ('sympy', 'mpmath')))"],
+                       cwd=ROOT, capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "[]"
+
+
+def _runtime_imports() -> dict[str, set[str]]:
+    """Every import between runtime modules, module level or inside functions."""
+    graph = {}
+    for path in sorted((ROOT / "runtime").glob("*.py")):
+        mod = path.stem
+        deps = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                if node.level == 1 and node.module:
+                    deps.add(node.module.split(".")[0])
+                elif node.level == 1:
+                    deps.update(a.name for a in node.names)
+                elif node.module and node.module.startswith("runtime."):
+                    deps.add(node.module.split(".")[1])
+            elif isinstance(node, ast.Import):
+                deps.update(a.name.split(".")[1] for a in node.names if a.name.startswith("runtime."))
+            elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module" and \
+                    node.args and isinstance(node.args[0], ast.Constant) and \
+                    str(node.args[0].value).startswith("runtime."):
+                deps.add(str(node.args[0].value).split(".")[1])
+        graph[mod] = {d for d in deps if (ROOT / "runtime" / f"{d}.py").exists() and d != mod}
+    return graph
+
+
+def test_no_import_cycles_inside_runtime():
+    graph = _runtime_imports()
+    graph.pop("__init__", None)                # the package re-exports; nothing imports it back
+    for deps in graph.values():
+        deps.discard("__init__")
+    state, cycles = {}, []
+
+    def visit(m, stack):
+        state[m] = "open"
+        for d in sorted(graph.get(m, ())):
+            if state.get(d) == "open":
+                cycles.append(stack[stack.index(d):] + [d])
+            elif d not in state:
+                visit(d, stack + [d])
+        state[m] = "done"
+
+    for m in sorted(graph):
+        if m not in state:
+            visit(m, [m])
+    assert not cycles, f"import cycles: {cycles}"
+    assert "cost_plots" in graph["cost_report"] and "cost" not in graph["cost_plots"]  # the graph is real
+
+
+def test_declared_python_versions_are_met():
+    """requires-python is checked by vermin over every shipped module (only 3.11 can
+    be installed here): no syntax or standard-library use newer than declared."""
+    low = re.match(r">=\s*(\d+\.\d+)", _pyproject()["project"]["requires-python"]).group(1)
+    p = subprocess.run([str(Path(PY).with_name("vermin")), f"--target={low}-", "--violations", "--no-tips",
+                        "--eval-annotations", "runtime", "derive"], cwd=ROOT, capture_output=True, text=True)
+    assert p.returncode == 0, p.stdout + p.stderr
+    deps = _pyproject()["project"]["dependencies"]
+    if tuple(map(int, low.split("."))) < (3, 11):
+        assert any(d.replace(" ", "").startswith("tomli>=") and "python_version<'3.11'" in d.replace(" ", "")
+                   for d in deps), "tomllib is 3.11+: tomli must be a dependency below it"
+
+
+def test_one_version_everywhere():
+    from importlib.metadata import version
+    p = subprocess.run([PY, "-m", "runtime", "--version"], cwd=ROOT, capture_output=True, text=True)
+    assert p.stdout.strip() == f"rotplate {_pyproject_version()}" == f"rotplate {version('rotplate')}"
+    assert _pyproject()["tool"]["setuptools"]["dynamic"]["version"]["attr"] == "runtime._version.__version__"
+
+
+def test_usage_says_rotplate():
+    p = subprocess.run([PY, "-m", "runtime", "run", "--help"], cwd=ROOT, capture_output=True, text=True)
+    assert p.stdout.startswith("usage: rotplate run") and "python -m runtime" not in p.stdout
+
+
+def test_shipped_scenes_load_from_the_package_resources():
+    from runtime.resources import example_scenes, scenes_dir
+    import runtime
+    found = example_scenes()
+    assert set(found) == {p.stem for p in (ROOT / "scenes").glob("*.toml")}
+    for path in found.values():
+        assert runtime.load_scene(path).name == path.stem
+    assert scenes_dir() == ROOT / "scenes"                     # a checkout uses its own folders
