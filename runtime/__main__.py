@@ -62,7 +62,7 @@ def _scene_arguments(p, kind_help: str, example: bool = True) -> None:
         p.add_argument("--example", metavar="NAME", help="a shipped scene by name (see `rotplate examples`)")
     p.add_argument("--set", dest="changes", action="append", default=[], metavar="SECTION.KEY=VALUE",
                    help="change one scene value, validated like the file (repeatable), "
-                        "e.g. --set motion.tau0=30 --set model.order=foac")
+                        "e.g. --set motion.tau0=30 --set model.order=foac; an empty value removes the key")
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -56,6 +56,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import signal
 import sys
 import time
 from pathlib import Path
@@ -65,6 +66,7 @@ import numpy as np
 from derive.effects import ORDERS
 
 from .scene import Scene
+from .signals import Interrupted, signal_name
 
 
 from .cost_report import (Advice, CostReport, Scaling, _cpu_ticks, _g, _run_key, _steal,  # noqa: F401
@@ -124,41 +126,52 @@ def cost(scene: Scene, tolerance: float | None = None, output: str = "peak", *, 
     if scaling:
         tasks.insert(3, ("scaling", scene, {"orders": ladder.orders, "modes": scaling_modes or ladder.scaling_modes},
                          "", 0, None, 0))
-    say(f"cost ladder of {scene.name}: {len(sweep) + sum(map(len, chains))} configurations, "
-        f"reference {refs['reference'].label}, budget {budget:g} s per run, repeats {repeats}, jobs {jobs}")
+    say(f"cost ladder of {scene.name}: {len(sweep) + sum(map(len, chains))} configurations and "
+        f"{len(refs) + len(ladder.model_ref_configs())} reference runs, reference {refs['reference'].label}, "
+        f"budget {budget:g} s per run, repeats {repeats}, jobs {jobs}")
 
     runs: list[Run] = []
     scaled = None
-    if jobs <= 1:
-        for k, t in enumerate(tasks):
-            out = _task(t)
-            if isinstance(out, Scaling):
-                scaled = out
-                continue
-            for r in out:
-                say(f"  [{k + 1}/{len(tasks)}] {r.role:9s} {r.config.label:36s} {r.status:8s} "
-                    f"{_g(r.wall)} s" + (f"  ({r.message[:70]})" if r.status != "ok" else ""))
-            runs += out
-    else:
-        import concurrent.futures as cf
-        import multiprocessing as mp
-        # fork (Linux): no re-import of the caller's main module, kernels already loaded
-        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-        with cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context(method)) as pool:
-            futs = [pool.submit(_task, t) for t in tasks]
+    total = sum(len(t[2]) if t[0] == "chain" else 1 for t in tasks if t[0] != "scaling")
+    stopped = None                      # the signal that ended the ladder early, if any
+
+    def take(out):
+        nonlocal scaled
+        if isinstance(out, Scaling):
+            scaled = out
+            return
+        for r in out:
+            runs.append(r)
+            say(f"  [{len(runs)}/{total}] {r.role:9s} {r.config.label:36s} {r.status:8s} "
+                f"{_g(r.wall)} s" + (f"  ({r.message[:70]})" if r.status != "ok" else ""))
+
+    try:
+        if jobs <= 1:
+            for t in tasks:
+                take(_task(t))
+        else:
+            import concurrent.futures as cf
+            import multiprocessing as mp
+            # fork (Linux): no re-import of the caller's main module, kernels already loaded
+            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            pool = cf.ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context(method))
             try:
-                for k, f in enumerate(cf.as_completed(futs)):
-                    out = f.result()
-                    if isinstance(out, Scaling):
-                        scaled = out
-                        continue
-                    for r in out:
-                        say(f"  [{k + 1}/{len(tasks)}] {r.role:9s} {r.config.label:36s} {r.status:8s} {_g(r.wall)} s")
-                    runs += out
-            except KeyboardInterrupt:
-                for f in futs:
-                    f.cancel()
+                for f in cf.as_completed([pool.submit(_task, t) for t in tasks]):
+                    take(f.result())
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)
+                for child in mp.active_children():      # runs in flight: their results are lost anyway
+                    child.terminate()
                 raise
+            pool.shutdown()
+    except (KeyboardInterrupt, Interrupted) as e:
+        stopped = getattr(e, "signum", signal.SIGINT)
+        if not any(r.role == "reference" for r in runs):
+            raise Interrupted(stopped, "before the reference run of the cost ladder finished; "
+                              "nothing to compare, nothing written") from None
+        notes.append(f"stopped by {signal_name(stopped)} after {len(runs)} of {total} runs: the ladder "
+                     "is incomplete (the runs shown are the ones that finished)")
+        say(notes[-1])
 
     for m, est in dropped:          # the mode ladder above the reference: shown, not run
         for ch in full.mode_chains():
@@ -173,7 +186,8 @@ def cost(scene: Scene, tolerance: float | None = None, output: str = "peak", *, 
         machine["load_average_1min_end"] = os.getloadavg()[0]
     except OSError:
         pass
-    report = CostReport(scene, ladder, runs, repeats, jobs, machine, clock=clock, notes=notes)
+    report = CostReport(scene, ladder, runs, repeats, jobs, machine, clock=clock, notes=notes,
+                        stop_signal=stopped)
     _score(report)
     Om = report.reference.Omega_max if np.isfinite(report.reference.Omega_max) else 0.0
     for (nx, ny) in sorted({(r.config.Nx, r.config.Ny) for r in runs}, key=lambda m: m[0] * m[1]):
@@ -181,7 +195,7 @@ def cost(scene: Scene, tolerance: float | None = None, output: str = "peak", *, 
     report.scaling = scaled
     if tolerance is not None:
         report.advice = report.cheapest(tolerance, output)
-        if verify:
+        if verify and stopped is None:
             report.verify(report.advice)
     report.elapsed = time.perf_counter() - t_start
     return report
@@ -368,4 +382,7 @@ def cli_cost(args, scene: Scene, out: Path) -> int:
         ex = report.scaling.exponents
         print("rhs time ~ J^p: " + ", ".join(f"{o} p = {e['rhs_time']:.2f}" for o, e in ex.items()))
     print(f"wrote {len(files)} files to {out}")
+    if report.stop_signal is not None:
+        print(f"stopped by {signal_name(report.stop_signal)}: the ladder is incomplete", file=sys.stderr)
+        return 128 + int(report.stop_signal)
     return 0

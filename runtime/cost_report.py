@@ -108,6 +108,8 @@ class CostReport:
     omega_max: dict = field(default_factory=dict)
     clock: str = "wall"
     notes: list = field(default_factory=list)
+    #: the signal that stopped the ladder early (the report then holds the runs that finished)
+    stop_signal: int | None = None
 
     # -- lookups ----------------------------------------------------------
     def by_role(self, role: str) -> list[Run]:
@@ -280,7 +282,8 @@ class CostReport:
             rd.write_text("scene.toml", self.scene.to_toml(
                 header=f"scene of a rotplate {__version__} cost ladder (`rotplate cost scene.toml`)"))
             rd.write_text("summary.json", dumps({
-                "scene": self.scene.name, "kind": "cost", "status": "ok", "runs": len(self.runs),
+                "scene": self.scene.name, "kind": "cost",
+                "status": "ok" if self.stop_signal is None else "interrupted", "runs": len(self.runs),
                 "parameters": self.scene.to_dict(), "rotplate": provenance(kernel=None)}))
             rd.write_text(f"{prefix}.csv", self.to_csv())
             rd.write_text(f"{prefix}.json", dumps(self.summary()))

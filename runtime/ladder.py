@@ -21,6 +21,7 @@ import numpy as np
 
 from derive.effects import ORDERS
 
+from .signals import Interrupted
 from .scene import MAX_MODES, METHODS, Scene
 
 
@@ -370,7 +371,7 @@ def _simulate(scene: Scene, guard: float | None = None):
     if res.status == "interrupted":
         if g["fired"]:
             return None, total, True
-        raise KeyboardInterrupt
+        raise Interrupted(res.stop_signal or signal.SIGINT)
     return res, total, False
 
 

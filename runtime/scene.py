@@ -49,7 +49,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .errors import SceneError
+from .errors import SceneError, format_value
 from .scene_reader import default_effects, read_scene, read_toml, tomllib
 from .scene_reader import body_effects  # noqa: F401  (public)
 from .scene_sections import (FREE_MOTIONS, KINDS, MAX_MODES, MAX_N_OUT, METHODS,  # noqa: F401
@@ -198,7 +198,7 @@ def load_scene(path, kind: str | None = None, command: str | None = None,
     source = str(path)
     data = read_toml(Path(path), source)
     if changes:
-        source = f"{source} with --set {', '.join(f'{k}={v!r}' for k, v in changes.items())}"
+        source = f"{source} with --set {', '.join(f'{k}={format_value(v)}' for k, v in changes.items())}"
         data = apply_changes(data, changes, source)
     scene = scene_from_dict(data, source=source, default_name=Path(path).stem)
     if kind is not None and scene.kind != kind:
@@ -256,22 +256,27 @@ def parse_assignments(texts) -> dict:
     """``["motion.tau0=30", "model.order=foac"]`` (the command line's ``--set``) ->
     ``{"motion.tau0": 30, "model.order": "foac"}``.  A value is read as a TOML value
     (``30``, ``1e-6``, ``true``, ``[0.0, 1.0]``, ``"text"``); one that is not valid
-    TOML is taken as a bare string (``foac``)."""
+    TOML is taken as a bare string (``foac``); an empty value (``motion.tau0=``)
+    removes the key, so its default applies."""
     out = {}
     for text in texts or ():
         key, sep, raw = str(text).partition("=")
         if not sep or not key.strip():
             raise SceneError(f"--set {text!r} is not of the form section.key=value "
                              "(e.g. --set motion.tau0=30)", source="command line")
-        out[key.strip()] = _toml_value(raw.strip())
+        out[key.strip()] = _toml_value(key.strip(), raw.strip()) if raw.strip() else None
     return out
 
 
-def _toml_value(raw: str):
+def _toml_value(key: str, raw: str):
     try:
         return tomllib.loads(f"v = {raw}")["v"]
-    except (tomllib.TOMLDecodeError, ValueError, RecursionError):
+    except tomllib.TOMLDecodeError:
         return raw
+    except RecursionError:
+        raise SceneError("is nested too deeply to read", field=key, source="--set") from None
+    except ValueError as e:        # an integer beyond Python's digit limit
+        raise SceneError(f"cannot be read: {' '.join(str(e).split())}", field=key, source="--set") from None
 
 
 # ---------------------------------------------------------------------------
