@@ -18,5 +18,5 @@ bench:           ## benchmarks; results go to docs/benchmarks.md
 run:             ## the main job: paper's torque-pulse case, hoc model
 	$(PY) -m runtime run scenes/torque60_hoc.toml
 
-clean-cache:     ## remove compiled kernels
-	rm -rf $${ROTPLATE_CACHE:-$$HOME/.cache/rotplate}
+clean-cache:     ## remove compiled kernels (same as `rotplate cache clear`)
+	$(PY) -m runtime cache clear

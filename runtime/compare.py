@@ -1,4 +1,4 @@
-"""Plate versus beam (Fang & Zhang 2016, Fig. 5; SPEC section 4, item 6) and the beam studies.
+"""Plate versus beam (Fang & Zhang 2016, Fig. 5; docs/physics.md section 4) and the beam studies.
 
 Engineers often reduce a cantilever plate to a beam.  The paper compares its
 high-order (``hoc``) plate with the high-order beam of Chen, Zhang & Hong
@@ -23,7 +23,7 @@ Entry points:
 ``beam_chordwise_frequencies(gamma, delta, Nx=8, n=3)``
     dimensionless in-plane frequencies ``omega = nu T*`` of the rotating
     cantilever beam, ``T* = sqrt(rhoA L^4 / EI)``, ``gamma = Omega T*``,
-    ``delta = R / L`` (linearized ``foac`` model, SPEC section 3 for a beam).
+    ``delta = R / L`` (linearized ``foac`` model, docs/physics.md section 3 for a beam).
 ``write_doc_figures(out_dir)``
     the figures of ``docs/beam.md`` (``python -m runtime.compare docs/figures``).
 

@@ -1,4 +1,4 @@
-"""Linearized equations about the undeformed state at constant spin (SPEC section 3).
+"""Linearized equations about the undeformed state at constant spin (docs/physics.md section 3).
 
 For constant ``Omega`` the modal equations linearized about ``q = qd = 0``
 are ``M qdd + (K0 + Omega^2 K2) q = 0``.  The matrices are assembled from the
@@ -67,7 +67,7 @@ def linear_model(body, hub: Hub, Nx: int, Ny: int, order: str = "foac") -> Linea
 
 def dimensionless_model(Nx: int, Ny: int, sigma: float, delta: float, mu: float,
                         order: str = "foac") -> LinearModel:
-    """``(KBbar + gamma^2 (Cbar - Mbar)) theta = omega^2 Mbar theta`` of SPEC section 3:
+    """``(KBbar + gamma^2 (Cbar - Mbar)) theta = omega^2 Mbar theta`` of docs/physics.md section 3:
     returns ``M = Mbar``, ``K0 = KBbar``, ``K2 = Cbar - Mbar`` (with ``K(gamma) =
     K0 + gamma^2 K2``).  Obtained from the dimensional model with ``a = 1``,
     ``b = 1/sigma``, ``R = delta`` and ``rho h = D = 1``, so that ``T* = 1``

@@ -1,10 +1,10 @@
-"""Scene files: one study each, loaded from TOML and validated (SPEC sections 4-5).
+"""Scene files: one study each, loaded from TOML and validated (docs/physics.md).
 
 A scene describes one study: the plate and hub, the assumed modes, the model
 order and its physical effects, the hub motion (prescribed speed, driving
 torque or free rotation), the time grid and integrator, and the outputs; or,
 for ``kind = "modal"``, a free-vibration sweep over the dimensionless spin
-``gamma`` (SPEC section 3).
+``gamma`` (docs/physics.md section 3).
 
 Entry points:
 
@@ -77,7 +77,7 @@ class Scene:
     whichever of beam and plate the scene has);
     motion, time, integrator (None for modal scenes); output; modal (None for
     time scenes); source: the file it came from (not compared).
-    Modal scenes always use the linearized foac model (SPEC section 3).
+    Modal scenes always use the linearized foac model (docs/physics.md section 3).
     """
 
     name: str

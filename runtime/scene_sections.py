@@ -310,7 +310,7 @@ class Output:
 
 @dataclass(frozen=True)
 class Modal:
-    """Free-vibration sweep (SPEC section 3), dimensionless.
+    """Free-vibration sweep (docs/physics.md section 3), dimensionless.
 
     sigma = a/b [-], mu [-], delta = R/a [-],
     gamma: dimensionless spins ``Omega T*`` (strictly increasing, >= 0),

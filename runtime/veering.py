@@ -1,4 +1,4 @@
-"""Frequency loci through the spin, mode tracking and veering events (SPEC sections 3, 4.5).
+"""Frequency loci through the spin, mode tracking and veering events (docs/physics.md sections 3-4).
 
 Everything here works on eigenvectors in the M-orthonormal coordinates of
 ``runtime.modal.ModalProblem`` (``theta = T y``), where the mass-weighted

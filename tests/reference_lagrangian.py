@@ -10,11 +10,11 @@ coefficient arrays, no index notation.  Everything is done the long way:
    built from the three-term recurrence), and the deflection is the explicit
    sum ``w = sum_j psi_j q_j``.
 2. ``u_c``, ``v_c`` are obtained by integrating ``(dw/dx)^2`` and
-   ``(dw/dy)^2`` in the physical variable (SPEC eq. 3).
+   ``(dw/dy)^2`` in the physical variable (paper eq. 3).
 3. The position of a mid-surface point in the rotating frame,
    ``r = (R + x + u_c, y + v_c, w)``, is differentiated in time and the
    frame rotation ``Omega j x r`` is added, which gives the inertial velocity
-   (and is checked against the printed SPEC eq. 7 in the tests).
+   (and is checked against the printed paper eq. 7 in the tests).
 4. ``T`` and ``U`` are integrated exactly over ``[0, a] x [0, b]`` monomial by
    monomial.
 5. Lagrange's equations of the second kind are formed literally,

@@ -1,4 +1,4 @@
-"""High-order beam model and the plate-versus-beam comparison (issue 7; SPEC section 4, item 6).
+"""High-order beam model and the plate-versus-beam comparison (docs/physics.md section 4).
 
 The beam is the second displacement field of the same derivation
 (``derive/field.py: beam()``): ``r = (R + x + u_c, 0, w)`` in the rotating
@@ -190,7 +190,7 @@ def test_kane_first_order_and_high_order_stay_bounded_and_agree(kane):
 
 def test_kane_tip_lags_behind_the_rotation(kane):
     """Direction: in the rotating frame a material point moves with velocity
-    -Omega (R + x) k (SPEC eq. 7, z component), so lagging behind the rotation
+    -Omega (R + x) k (paper eq. 7, z component), so lagging behind the rotation
     is w > 0.  The kinetic-energy kernel confirms the sign: a deflection rate
     along +psi (w_t > 0) moves the beam against its rigid motion and lowers T.
     During the spin-up (alpha >= 0 throughout) the tip lags: w > 0."""
@@ -271,7 +271,7 @@ def fig5(tmp_path_factory):
 
 def test_fig5_scenes_describe_the_same_body():
     """Beam of the plate's length, mass per length rho h b and stiffness E b h^3 / 12,
-    same x basis, hub and torque pulse (the SPEC section 4 plate, tau0 = 60 N m)."""
+    same x basis, hub and torque pulse (the docs/physics.md section 4 plate, tau0 = 60 N m)."""
     ps, bs = load_scene(SCENES / "fig5_plate.toml"), load_scene(SCENES / "fig5_beam.toml")
     p, b = ps.plate, bs.beam
     assert (p.a, p.b, p.h, p.rho, p.E, p.mu) == (1.0, 0.5, 0.0025, 3000.0, 70e9, 0.3)
@@ -293,7 +293,7 @@ def test_fig5_scenes_describe_the_same_body():
 
 def test_fig5_plate_peak_is_slightly_smaller_than_the_beams(fig5):
     """Fig. 5 (mu = 0.3): plate peak 0.320 m, beam peak 0.349 m (ratio 0.919).
-    SPEC section 4 item 2 quotes about 0.31 m for the hoc plate."""
+    docs/physics.md section 4 quotes about 0.31 m for the hoc plate."""
     cmp, _, _ = fig5
     assert cmp.plate.status == cmp.beam.status == "ok"
     (pp, tp), (pb, tb) = cmp.peak_plate, cmp.peak_beam

@@ -1,4 +1,4 @@
-"""Issue 5: the fidelity ladder machinery (runtime.cost) on a small ladder.
+"""the fidelity ladder machinery (runtime.cost) on a small ladder.
 
 Wall times are not asserted (they depend on the machine); what is asserted
 is the bookkeeping: errors on the common grid, their monotonicity in rtol, the

@@ -1,5 +1,5 @@
 """derive/: generated code is reproducible, coefficient arrays are exact,
-the derivation has the structure of SPEC section 2."""
+the derivation has the structure of docs/physics.md section 2."""
 from __future__ import annotations
 
 import filecmp

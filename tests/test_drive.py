@@ -1,4 +1,4 @@
-"""Drive laws in C (runtime/csrc/system.c) against the SPEC formulas."""
+"""Drive laws in C (runtime/csrc/system.c) against the paper's formulas (docs/physics.md section 4)."""
 from __future__ import annotations
 
 import numpy as np

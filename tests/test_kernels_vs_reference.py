@@ -5,7 +5,7 @@ Two groups of tests live here:
 * ``test_reference_selfcheck_*``: checks of the reference itself
   (``reference_lagrangian.py``), which need no project code: exact structure
   (symmetry, quadratic form, linearity in the accelerations, order
-  truncations, the velocity of SPEC eq. 7), closed-form values for single
+  truncations, the velocity of paper eq. 7), closed-form values for single
   modes, a purely numerical Gauss-quadrature re-computation of T, U, M and Q
   that shares no code with the symbolic reference, and the power balance
   ``d(T+U)/dt = tau Omega`` and ``d/dt dT/dOmega = tau`` along the reference
@@ -54,7 +54,7 @@ BASES = [(1, 1), (2, 1), (1, 2), (2, 2), (1, 3), (3, 1), (2, 3)]
 MOTIONS = ("free", "prescribed")
 
 PARAMSETS = {
-    # paper case (SPEC section 4): a = 1 hides every power-of-a error ...
+    # paper case (docs/physics.md section 4): a = 1 hides every power-of-a error ...
     "paper": (dict(a=1.0, b=0.5, h=0.0025, rho=3000.0, E=70e9, mu=0.3),
               dict(R=0.0, J_oh=0.0)),
     # ... so the second set changes every parameter, with a hub offset and inertia.
@@ -140,14 +140,14 @@ def test_reference_selfcheck_exact_structure(basis, order):
 
 @pytest.mark.parametrize("basis", BASES, ids=_case_id)
 def test_reference_selfcheck_velocity_is_spec_eq7(basis):
-    """The reference builds r' as d/dt r + (Omega j) x r; check it is SPEC eq. 7."""
+    """The reference builds r' as d/dt r + (Omega j) x r; check it is paper eq. 7."""
     sm = symbolic_model(*basis, "hoc")
     R, x = sm.gens["R"], sm.gens["x"]
     ud, vd, wd = (time_derivative(sm, f) for f in (sm.u_c, sm.v_c, sm.w))
     expected = (ud + sm.Om * sm.w, vd, wd - sm.Om * (R + x + sm.u_c))
     for got, exp in zip(sm.velocity, expected):
         assert got == exp
-    # u_c, v_c are the foreshortening of SPEC eq. 3: d u_c/dx = -1/2 w_x^2, u_c(0) = 0
+    # u_c, v_c are the foreshortening of paper eq. 3: d u_c/dx = -1/2 w_x^2, u_c(0) = 0
     assert sm.u_c.diff(x) == -(sm.w.diff(x) ** 2) / 2
     assert sm.v_c.diff(sm.gens["y"]) == -(sm.w.diff(sm.gens["y"]) ** 2) / 2
 
@@ -190,7 +190,7 @@ def _D(plate):
 @pytest.mark.parametrize("order", ORDERS)
 def test_reference_selfcheck_single_mode_closed_forms(order, pset):
     """1x1 by hand: rigid hub inertia, coupling, modal mass, bending energy and
-    the linearized spin stiffness of SPEC section 3 (KB + gamma^2 (C - M) with
+    the linearized spin stiffness of docs/physics.md section 3 (KB + gamma^2 (C - M) with
     Mbar = 1/5, Cbar = delta/3 + 4/15, KBbar = 4; C = 0 for the zero order)."""
     plate, hub = PARAMSETS[pset]
     a, b, h, rho = plate["a"], plate["b"], plate["h"], plate["rho"]
@@ -437,7 +437,7 @@ def kernel_model(Nx, Ny, order, motion, pset):
 
 
 KERNEL_CASES = [(b, o, mo, ps) for b in BASES for o in ORDERS for mo in MOTIONS for ps in PARAMSETS]
-# the paper's production basis (SPEC section 4), derivation ~25 s for hoc
+# the paper's production basis (docs/physics.md section 4), derivation ~25 s for hoc
 SLOW_CASES = [pytest.param((3, 4), o, mo, "paper", marks=pytest.mark.slow)
               for o in ORDERS for mo in MOTIONS]
 kernel_params = pytest.mark.parametrize("basis,order,motion,pset", KERNEL_CASES + SLOW_CASES,

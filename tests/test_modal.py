@@ -1,4 +1,4 @@
-"""Modal analysis (runtime.modal): SPEC section 3 and Table 1 (SPEC 4 item 4).
+"""Modal analysis (runtime.modal): docs/physics.md section 3 and Table 1 (docs/physics.md section 4).
 
 The pencil (KBbar + gamma^2 (Cbar - Mbar)) theta = omega^2 Mbar theta is built
 from the derived records with exact rational integrals and solved in

@@ -1,4 +1,4 @@
-"""The paper's time-domain cases (SPEC section 4, items 1-3), from the shipped scenes.
+"""The paper's time-domain cases (docs/physics.md section 4, items 1-3), from the shipped scenes.
 
 "About" a figure means within 10 % of it: the paper reads them off plots.
 """
@@ -73,7 +73,7 @@ def test_torque60_hoc_large_deflection_is_bounded(torque60):
 
 def test_torque60_foac_diverges_with_its_cause(torque60):
     """Fig. 3(b): foac diverges; the cause is the free hub's mass matrix losing
-    positive definiteness (J_oh + J1 + q^T (M - C) q, SPEC section 2)."""
+    positive definiteness (J_oh + J1 + q^T (M - C) q, docs/physics.md section 2)."""
     r = torque60["foac"]
     assert r.status == "diverged"
     assert "mass matrix" in r.message and "hub inertia" in r.message

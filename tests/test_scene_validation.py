@@ -33,7 +33,7 @@ PAPER_SCENES = {"spinup_hoc", "spinup_foac", "spinup_zero", "torque5_hoc", "torq
 
 
 def good_time() -> dict:
-    """A valid time scene (SPEC section 4 plate, spin-up)."""
+    """A valid time scene (docs/physics.md section 4 plate, spin-up)."""
     return {
         "scene": {"name": "good", "kind": "time", "description": "test"},
         "plate": {"a": 1.0, "b": 0.5, "h": 0.0025, "rho": 3000.0, "E": 70e9, "mu": 0.3},

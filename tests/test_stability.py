@@ -1,4 +1,4 @@
-"""Hard cases stay numerically stable (issue 6): large deflection, long free
+"""Hard cases stay numerically stable: large deflection, long free
 rotation, high spin, high mode counts, stiff plates, bounded-time divergence
 detection, and property-based checks over random physical parameters."""
 from __future__ import annotations

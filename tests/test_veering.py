@@ -1,4 +1,4 @@
-"""Frequency veering (runtime.veering) against the paper's Fig. 6 (SPEC 4 item 5).
+"""Frequency veering (runtime.veering) against the paper's Fig. 6 (docs/physics.md section 4).
 
 Square plate, delta = 2, 5 x 7 modes, gamma in 0..16.  The paper reports mild
 veering of 3-4 near gamma = 4 and 5-6 near 13.5; abrupt veering of 7-8 near 3,

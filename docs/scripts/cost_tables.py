@@ -1,4 +1,4 @@
-"""Markdown tables for docs/cost.md from the cost.json that `python -m runtime cost` writes.
+"""Markdown tables for docs/cost.md from the cost.json that `rotplate cost` writes.
 
     python docs/scripts/cost_tables.py docs/figures/cost_spinup_hoc/cost.json [--scaling]
 

@@ -19,9 +19,9 @@
 enum motion_type {
     MOTION_ZERO = 0,        /* 0                                                */
     MOTION_CONSTANT = 1,    /* p0                                               */
-    MOTION_SPINUP = 2,      /* p0 (t/p1 - sin(2 pi t/p1)/(2 pi)) for t <= p1, p0 after (SPEC eq. 17) */
+    MOTION_SPINUP = 2,      /* p0 (t/p1 - sin(2 pi t/p1)/(2 pi)) for t <= p1, p0 after (paper eq. 17) */
     MOTION_RAMP = 3,        /* p0 + (p1 - p0) t/p2 for t <= p2, p1 after        */
-    MOTION_SINE_PULSE = 4,  /* p0 sin(2 pi t/p1) for t <= p1, 0 after (SPEC eq. 18) */
+    MOTION_SINE_PULSE = 4,  /* p0 sin(2 pi t/p1) for t <= p1, 0 after (paper eq. 18) */
     MOTION_TABLE = 5        /* cubic spline through (x[i], value), held constant outside */
 };
 
