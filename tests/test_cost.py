@@ -169,7 +169,7 @@ def test_energy_drift_of_a_free_hub():
 def test_configure_keeps_the_scene_consistent(scene):
     sc = C.configure(scene, C.Config("foac", 2, 3, "radau", 1e-6))
     assert sc.order == "foac" and sc.effects == effects_of_order("foac")
-    assert (sc.modes.Nx, sc.modes.Ny) == (2, 3) and sc.motion.q0 == () and sc.motion.qd0 == ()
+    assert (sc.modes.Nx, sc.modes.Ny) == (2, 3) and sc.motion.q0 == (0.0,) * 6 and sc.motion.qd0 == (0.0,) * 6
     assert sc.integrator.method == "radau" and sc.integrator.rtol == 1e-6
     assert sc.integrator.atol == pytest.approx(1e-6 * scene.integrator.atol / scene.integrator.rtol)
     bent = dataclasses.replace(scene, motion=dataclasses.replace(scene.motion, q0=(1e-3,) + (0.0,) * 11))
