@@ -15,7 +15,7 @@ from common import ROOT, machine
 
 import runtime  # noqa: F401  (pins BLAS threads)
 
-BENCHES = {"kernels": "bench_kernels", "simulate": "bench_simulate", "modal": "bench_modal"}
+BENCHES = {"kernels": "bench_kernels", "simulate": "bench_simulate", "modal": "bench_modal", "sweep": "bench_sweep"}
 
 
 def main(argv) -> int:

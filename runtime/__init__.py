@@ -7,6 +7,7 @@ Library entry points::
     result = runtime.simulate(scene)            # time domain
     modes = runtime.modal(runtime.load_scene("scenes/fig6_veering.toml"))   # frequencies, veering
     report = runtime.cost(scene)                # what accuracy costs in time
+    study = runtime.sweep("scenes/sweep_validity_map.toml")   # a parameter study, on Dask
     model = runtime.build_model(runtime.Plate(...), runtime.Hub(), Nx=3, Ny=4, order="hoc")
 """
 from __future__ import annotations
@@ -35,11 +36,11 @@ class _CallableModule(types.ModuleType):
         return getattr(self, self.__name__.rsplit(".", 1)[1])(*args, **kw)
 
 
-from . import cost, modal  # noqa: E402
+from . import cost, modal, sweep  # noqa: E402
 
-for _module in (cost, modal):
+for _module in (cost, modal, sweep):
     _module.__class__ = _CallableModule
 
 __all__ = ["__version__", "Beam", "Hub", "KernelBuildError", "Model", "Plate", "Result", "Scene", "SceneError",
            "SimulationError", "build_model", "coefficient_arrays", "cost", "load_scene", "modal",
-           "scene_from_dict", "simulate", "tip_shape"]
+           "scene_from_dict", "simulate", "sweep", "tip_shape"]

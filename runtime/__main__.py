@@ -1,4 +1,4 @@
-"""Command line: ``rotplate {run,explain,modes,cost,examples,cache} ...`` (also ``python -m runtime``).
+"""Command line: ``rotplate {run,explain,modes,cost,sweep,examples,cache} ...`` (also ``python -m runtime``).
 
 Exit statuses:
 
@@ -91,6 +91,19 @@ def _parser() -> argparse.ArgumentParser:
                       help="configurations run at a time (default: min(2, cores); 1 = strictly one at a time)")
     cost.add_argument("--repeats", type=_positive_int, default=3,
                       help="timed runs per configuration; the median is reported (default 3)")
+    sw = sub.add_parser("sweep", help="a parameter study: a base scene over axes of its fields, on Dask")
+    sw.add_argument("sweep", nargs="?", help="sweep scene file (TOML, kind = \"sweep\")")
+    sw.add_argument("--example", metavar="NAME", help="a shipped sweep by name (see `rotplate examples`)")
+    sw.add_argument("--out", help="output directory (default: the sweep's output.dir); rerunning resumes it")
+    where = sw.add_mutually_exclusive_group()
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (workers started with `dask worker`)")
+    where.add_argument("--workers", type=_positive_int, metavar="N",
+                       help="start a local Dask cluster of N worker processes (default: one per usable core)")
+    sw.add_argument("--set", dest="changes", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                    help="change a value of the sweep (sweep.*, output.*) or of its base scene (any other section)")
+    sw.add_argument("--max-points", type=_positive_int, metavar="N", help="allow up to N points (default: sweep.max_points)")
+    sw.add_argument("--quiet", action="store_true", help="no progress bar")
     exm = sub.add_parser("examples", help="list the shipped scenes (or copy them into a folder)")
     exm.add_argument("--copy", metavar="DIR", help="copy the shipped scene files into DIR to edit them")
     cache = sub.add_parser("cache", help="the compiled-kernel cache")
@@ -105,10 +118,15 @@ def _parser() -> argparse.ArgumentParser:
 def _scene(args, kind: str | None, command: str):
     """The scene of ``args`` (file or --example), with --set applied and validated."""
     changes = parse_assignments(getattr(args, "changes", []))
+    return load_scene(_scene_path(args, command), kind=kind, command=command, changes=changes)
+
+
+def _scene_path(args, command: str, positional: str = "scene"):
+    """The scene file of ``args``: the positional file or a shipped --example."""
     example = getattr(args, "example", None)
-    if (args.scene is None) == (example is None):
+    path = getattr(args, positional)
+    if (path is None) == (example is None):
         raise UsageError(f"{command} needs exactly one of a scene file or --example NAME")
-    path = args.scene
     if example is not None:
         from .resources import example_path, example_scenes
         try:
@@ -118,7 +136,7 @@ def _scene(args, kind: str | None, command: str):
             close = difflib.get_close_matches(example, list(example_scenes()), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else "; `rotplate examples` lists them"
             raise UsageError(f"--example {example!r} is not a shipped scene{hint}") from None
-    return load_scene(path, kind=kind, command=command, changes=changes)
+    return path
 
 
 def _out(args, scene, default: Path | None = None) -> Path:
@@ -238,6 +256,13 @@ def cmd_cost(args) -> int:
     return cli_cost(args, scene=scene, out=out)
 
 
+def cmd_sweep(args) -> int:
+    from .sweep import cli_sweep
+    args.sweep = _scene_path(args, "`sweep`", positional="sweep")
+    _ready_cache()
+    return cli_sweep(args)
+
+
 def cmd_examples(args) -> int:
     from .resources import example_scenes
     from .scene import load_scene as _load
@@ -257,12 +282,15 @@ def cmd_examples(args) -> int:
             (dest / p.name).write_bytes(p.read_bytes())
         print(f"copied {len(found)} scenes to {dest}")
         return 0
+    from .scene_reader import read_toml
     width = max(len(n) for n in found)
     for name, path in found.items():
-        sc = _load(path)
-        print(f"{name:{width}s}  {sc.kind:5s}  {sc.description}")
-    print(f"\nrun one with `rotplate run --example NAME` (time scenes) or `rotplate modes --example NAME`; "
-          f"files in {next(iter(found.values())).parent}")
+        head = read_toml(path, str(path)).get("scene", {})
+        kind = head.get("kind", "time")
+        description = head.get("description", "") if kind == "sweep" else _load(path).description
+        print(f"{name:{width}s}  {kind:5s}  {description}")
+    print(f"\nrun one with `rotplate run --example NAME` (time), `rotplate modes --example NAME` (modal) or "
+          f"`rotplate sweep --example NAME` (sweep); files in {next(iter(found.values())).parent}")
     return 0
 
 
@@ -277,7 +305,7 @@ def cmd_cache(args) -> int:
 
 
 COMMANDS = {"run": cmd_run, "explain": cmd_explain, "modes": cmd_modes, "cost": cmd_cost,
-            "examples": cmd_examples, "cache": cmd_cache}
+            "sweep": cmd_sweep, "examples": cmd_examples, "cache": cmd_cache}
 
 
 def main(argv=None) -> int:

@@ -8,12 +8,12 @@ from pathlib import Path
 
 from ._version import __version__
 from .modal import ModalResult
-from .outdir import ResultDir
+from .output import write_files
 from .provenance import provenance
 from .result import dumps
 from .signals import StopFlag, stop_requests
 
-__all__ = ["loci_csv", "write_modal_outputs"]
+__all__ = ["loci_csv", "write_modal_outputs", "modal_files"]
 
 
 
@@ -69,26 +69,32 @@ def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = No
     the events at spins around each event, see ``modal_plots.default_nodal_plan``).
     A stop signal while writing is held until the data files are written (the
     plots are then left out; ``stop`` tells the caller).  Returns {name: path}."""
-    out = Path(out_dir)
+    with stop_requests(stop) as stop:
+        files = modal_files(result, plots=plots, csv=csv, nodal=nodal, stop=stop)
+        names = write_files(files, out_dir)
+    return {name: Path(out_dir) / name for name in names}
+
+
+def modal_files(result: ModalResult, *, plots: bool | None = None, csv: bool | None = None,
+                nodal: dict | None = None, stop: StopFlag | None = None) -> dict[str, bytes]:
+    """The files of :func:`write_modal_outputs` as ``{name: content}``."""
     o = getattr(result.scene, "output", None)
     plots = (o.plots if o is not None else True) if plots is None else plots
     csv = (o.csv if o is not None else True) if csv is None else csv
-    names = []
-    with stop_requests(stop) as stop, ResultDir(out) as rd:
-        seen = stop.count
-        if result.scene is not None:
-            rd.write_text("scene.toml", result.scene.to_toml(
-                header=f"scene of a rotplate {__version__} modal sweep; `rotplate modes scene.toml` reproduces it"))
-        rd.write_text("summary.json", dumps(_summary(result)))
-        rd.write_text("events.json", json.dumps(result.summary(), indent=2, allow_nan=False) + "\n")
-        if csv:
-            for tracked, fname in ((False, "loci_sorted.csv"), (True, "loci_tracked.csv")):
-                rd.write_bytes(fname, loci_csv(result, tracked))
-        if plots and stop.count == seen:
-            from . import modal_plots as MP
-            MP.write_plots(result, rd.staging, nodal=nodal, writer=lambda path, data: rd.write_bytes(path.name, data))
-        names = list(rd.written)
-    return {name: out / name for name in names}
+    seen = stop.count if stop is not None else 0
+    files = {}
+    if result.scene is not None:
+        files["scene.toml"] = result.scene.to_toml(
+            header=f"scene of a rotplate {__version__} modal sweep; `rotplate modes scene.toml` reproduces it").encode()
+    files["summary.json"] = dumps(_summary(result)).encode()
+    files["events.json"] = (json.dumps(result.summary(), indent=2, allow_nan=False) + "\n").encode()
+    if csv:
+        for tracked, fname in ((False, "loci_sorted.csv"), (True, "loci_tracked.csv")):
+            files[fname] = loci_csv(result, tracked)
+    if plots and (stop is None or stop.count == seen):
+        from . import modal_plots as MP
+        MP.write_plots(result, Path("."), nodal=nodal, writer=lambda path, data: files.__setitem__(path.name, data))
+    return files
 
 
 def _summary(result: ModalResult) -> dict:

@@ -97,9 +97,9 @@ def path_problem(path) -> str | None:
     return None
 
 
-def output_problem(path, marker: str = MARKER) -> str | None:
+def output_problem(path, marker: str | tuple[str, ...] = MARKER) -> str | None:
     """:func:`path_problem`, and an existing non-empty folder must be an earlier
-    result (holding ``marker``): a folder of other files is never replaced."""
+    result (holding ``marker``, or one of several): a folder of other files is never replaced."""
     why = path_problem(path)
     if why:
         return why
@@ -109,10 +109,11 @@ def output_problem(path, marker: str = MARKER) -> str | None:
             entries = [e for e in p.iterdir()]
         except OSError as e:
             return f"cannot be read: {e.strerror or e}"
-        if entries and not (p / marker).is_file():
+        markers = (marker,) if isinstance(marker, str) else tuple(marker)
+        if entries and not any((p / m).is_file() for m in markers):
             return (f"exists and holds {len(entries)} entr{'y' if len(entries) == 1 else 'ies'} that rotplate "
-                    "did not write (no " + marker + "): choose a new or empty folder, or an earlier "
-                    "rotplate output folder, which is replaced as a whole")
+                    f"did not write (no {' or '.join(markers)}): choose a new or empty folder, or an earlier "
+                    "rotplate output folder")
     return None
 
 

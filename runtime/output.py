@@ -30,7 +30,7 @@ from .outdir import ResultDir
 from .result import SERIES, Result, dumps
 from .signals import StopFlag, stop_requests
 
-__all__ = ["write_result", "npz_bytes", "csv_text"]
+__all__ = ["write_result", "result_files", "write_files", "npz_bytes", "csv_text"]
 
 _ZIP_DATE = (1980, 1, 1, 0, 0, 0)      # fixed: the archive must not depend on the clock
 
@@ -54,28 +54,43 @@ def csv_text(columns: dict) -> str:
     return ",".join(names) + "\n" + "".join(",".join(map(repr, row)) + "\n" for row in rows)
 
 
+def result_files(res: Result, csv: bool = True, plots: bool = True, netcdf: bool = False,
+                 stop: StopFlag | None = None) -> dict[str, bytes]:
+    """The run's files as ``{name: content}``, in writing order (see the module
+    docstring).  The plots are left out when a stop signal arrives meanwhile."""
+    seen = stop.count if stop is not None else 0
+    files = {"scene.toml": res.scene.to_toml(header=_scene_header(res)).encode(),
+             "summary.json": dumps(res.summary()).encode(),
+             "timing.json": dumps(res.timing()).encode(),
+             "trajectory.npz": npz_bytes({"q": res.q, "qd": res.qd, **{k: getattr(res, k) for k in SERIES},
+                                          "status": np.array(res.status), "message": np.array(res.message)})}
+    if csv:
+        files["trajectory.csv"] = csv_text(res.columns()).encode()
+    if netcdf:
+        files["trajectory.nc"] = res.to_xarray().to_netcdf(engine="h5netcdf")
+    if plots and res.t.size > 1 and (stop is None or stop.count == seen):
+        files.update(_plots(res))
+    return files
+
+
 def write_result(res: Result, out_dir, csv: bool = True, plots: bool = True, netcdf: bool = False,
                  stop: StopFlag | None = None) -> list[str]:
     """Write the run's files into ``out_dir`` as one set; returns their names.
 
     A stop signal during the writing is held until the essential files are in
     place (the plots are then left out); ``stop`` (a :class:`StopFlag`) tells
-    the caller it arrived (``stop.count`` grows).  Raises :class:`runtime.outdir.OutputError` when the
-    files cannot be written (the folder's previous content is then unchanged)."""
-    with stop_requests(stop) as stop, ResultDir(out_dir) as rd:
-        seen = stop.count                     # a signal that stopped the run does not cut this short
-        rd.write_text("scene.toml", res.scene.to_toml(header=_scene_header(res)))
-        rd.write_text("summary.json", dumps(res.summary()))
-        rd.write_text("timing.json", dumps(res.timing()))
-        rd.write_bytes("trajectory.npz", npz_bytes(
-            {"q": res.q, "qd": res.qd, **{k: getattr(res, k) for k in SERIES},
-             "status": np.array(res.status), "message": np.array(res.message)}))
-        if csv:
-            rd.write_text("trajectory.csv", csv_text(res.columns()))
-        if netcdf:
-            res.to_xarray().to_netcdf(rd.path("trajectory.nc"), engine="h5netcdf")
-        if plots and res.t.size > 1 and stop.count == seen:
-            _plots(res, rd)
+    the caller it arrived (``stop.count`` grows).  Raises
+    :class:`runtime.outdir.OutputError` when the files cannot be written (the
+    folder's previous content is then unchanged)."""
+    with stop_requests(stop) as stop:
+        return write_files(result_files(res, csv, plots, netcdf, stop), out_dir)
+
+
+def write_files(files: dict[str, bytes], out_dir) -> list[str]:
+    """``{name: content}`` into ``out_dir`` as one set (:class:`runtime.outdir.ResultDir`)."""
+    with ResultDir(out_dir) as rd:
+        for name, data in files.items():
+            rd.write_bytes(name, data)
         return list(rd.written)
 
 
@@ -85,7 +100,13 @@ def _scene_header(res: Result) -> str:
             f"`rotplate run scene.toml` reproduces it\ncommand: {p.get('command', '')}")
 
 
-def _plots(res: Result, rd: ResultDir) -> None:
+def _figure_bytes(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=120, metadata={"Software": None})
+    return buf.getvalue()
+
+
+def _plots(res: Result) -> dict[str, bytes]:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -94,11 +115,12 @@ def _plots(res: Result, rd: ResultDir) -> None:
     if res.status != "ok":
         title += f": {res.status} at t = {res.t_stop:.3g} s"
     where = "w(a, b/2)" if res.scene.body.structure == "plate" else "w(L)"
+    out = {}
     fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
     ax.plot(res.t, res.tip)
     ax.set(xlabel="t [s]", ylabel=f"{where} [m]", title=title)
     ax.grid(alpha=0.3)
-    fig.savefig(rd.path("tip.png"), dpi=120, metadata={"Software": None})
+    out["tip.png"] = _figure_bytes(fig)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
     ax.plot(res.t, res.T, label="T (kinetic)")
@@ -108,5 +130,6 @@ def _plots(res: Result, rd: ResultDir) -> None:
     ax.set(xlabel="t [s]", ylabel="energy [J]", title=title)
     ax.legend()
     ax.grid(alpha=0.3)
-    fig.savefig(rd.path("energy.png"), dpi=120, metadata={"Software": None})
+    out["energy.png"] = _figure_bytes(fig)
     plt.close(fig)
+    return out

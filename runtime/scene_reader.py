@@ -96,6 +96,9 @@ def read_scene(d, source: str = "<dict>", default_name: str | None = None, *,
     if not isinstance(d, dict):
         raise SceneError(f"a scene must be a table of sections, got {_type_name(d)}",
                          source=source)
+    if isinstance(d.get("scene"), dict) and d["scene"].get("kind") == "sweep":
+        raise SceneError("is a sweep scene: run it with `rotplate sweep` (or runtime.sweep)",
+                         field="scene.kind", source=source, value="sweep")
     _check_sections(d, source)
     head = _Section("scene", d, source)
     head.check_keys()

@@ -41,6 +41,7 @@ import numpy as np
 
 from .drive import Drive
 from .model import Model, build_model
+from .progress import progress_bar
 from .provenance import provenance
 from .result import UNITS, Result  # noqa: F401  (Result is public here too)
 from .scene import Scene, validated
@@ -331,22 +332,9 @@ def _integrate_scipy(system: _System, t_out, integ, progress: bool, stop: StopFl
 
 
 def _progress(total: float, enabled: bool):
-    """tqdm bar shown only on a terminal and only for runs longer than a few seconds."""
-    if enabled:
-        try:
-            from tqdm import tqdm
-            return tqdm(total=float(total), unit="s(sim)", delay=3.0, leave=False, disable=None,
-                        bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
-        except ImportError:
-            pass
-
-    class _Null:
-        def update(self, *_):
-            pass
-
-        def close(self):
-            pass
-    return _Null()
+    """Progress over simulated time (a terminal only, runs longer than a few seconds)."""
+    return progress_bar(float(total), enabled, "s(sim)",
+                        "{l_bar}{bar}| {n:.3g}/{total:.3g} s [{elapsed}<{remaining}]")
 
 
 def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None,

@@ -199,6 +199,8 @@ def test_shipped_scenes_load_from_the_package_resources():
     import runtime
     found = example_scenes()
     assert set(found) == {p.stem for p in (ROOT / "scenes").glob("*.toml")}
+    from runtime.sweep_scene import load_sweep
     for path in found.values():
-        assert runtime.load_scene(path).name == path.stem
+        load = load_sweep if path.stem.startswith("sweep_") else runtime.load_scene
+        assert load(path).name == path.stem
     assert scenes_dir() == ROOT / "scenes"                     # a checkout uses its own folders

@@ -1,0 +1,283 @@
+"""Parameter studies on Dask: every point validated before the work, results equal
+to the same points run one by one, resumed after the driver is killed, a dead
+worker retried once then recorded, a real scheduler and worker as processes."""
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import runtime
+from runtime.scene import load_scene
+from runtime.sweep_scene import SweepScene, load_sweep, point_id
+
+distributed = pytest.importorskip("distributed")
+SW = importlib.import_module("runtime.sweep")
+S = importlib.import_module("runtime.simulate")
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY_BASE = {"modes.Nx": 2, "modes.Ny": 2, "time.t_end": 0.2, "output.plots": False}
+
+
+def _sweep_file(tmp_path, axes: str, base="torque5_hoc.toml", extra="", name="s") -> Path:
+    text = f'''[scene]
+name = "{name}"
+kind = "sweep"
+
+[sweep]
+base = "{ROOT / "scenes" / base}"
+{extra}
+{axes}
+[output]
+plots = false
+'''
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+AXES = '''[[sweep.axis]]
+field = "motion.tau0"
+values = [3.0, 6.0, 12.0]
+
+[[sweep.axis]]
+field = "model.order"
+values = ["zero", "hoc"]
+'''
+
+
+def _cli(*args, cwd=ROOT, timeout=600):
+    return subprocess.run([sys.executable, "-m", "runtime", *args], cwd=cwd, capture_output=True, text=True,
+                          env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def client():
+    """A real dask.distributed LocalCluster with two worker processes (one failure allowed)."""
+    import dask
+    from distributed import Client, LocalCluster
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                               silence_logs=40)
+        c = Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+# ---------------------------------------------------------------------------
+# the sweep scene
+
+
+def test_points_are_the_grid_of_the_axes_validated(tmp_path):
+    sw = load_sweep(_sweep_file(tmp_path, AXES), changes=TINY_BASE)
+    assert isinstance(sw, SweepScene) and sw.shape == (3, 2) and len(sw.points) == 6
+    assert [p.changes for p in sw.points[:3]] == [{"motion.tau0": 3.0, "model.order": "zero"},
+                                                  {"motion.tau0": 3.0, "model.order": "hoc"},
+                                                  {"motion.tau0": 6.0, "model.order": "zero"}]
+    for p in sw.points:
+        assert p.scene.motion.tau0 == p.changes["motion.tau0"] and p.scene.order == p.changes["model.order"]
+        assert p.scene.modes.J == 4 and p.id == point_id(p.scene)
+    assert len({p.id for p in sw.points}) == 6
+    z = load_sweep(_sweep_file(tmp_path, AXES.replace('["zero", "hoc"]', '["zero", "hoc", "foac"]'),
+                               extra='mode = "zip"'), changes=TINY_BASE)
+    assert [p.changes["model.order"] for p in z.points] == ["zero", "hoc", "foac"]
+    r = load_sweep(_sweep_file(tmp_path, '[[sweep.axis]]\nfield = "hub.J_oh"\nrange = {start = 0.01, stop = 1.0, '
+                               'num = 3, log = true}\n'), changes=TINY_BASE)
+    np.testing.assert_allclose(r.axes[0].values, [0.01, 0.1, 1.0], rtol=1e-15)
+
+
+@pytest.mark.parametrize("axes,extra,needle", [
+    ('[[sweep.axis]]\nfield = "motion.taux"\nvalues = [1.0]\n', "",
+     "sweep.axis[0].values[0] = 1.0 is rejected by motion.taux: motion.taux is not a known key of [motion]"),
+    ('[[sweep.axis]]\nfield = "hub.J_oh"\nvalues = [0.1, -0.2]\n', "",
+     "sweep.axis[0].values[1] = -0.2 is rejected by hub.J_oh: hub.J_oh = -0.2 is out of range"),
+    ('[[sweep.axis]]\nfield = "motion.tau0"\nvalues = []\n', "", "sweep.axis[0].values = [] is empty"),
+    ('[[sweep.axis]]\nfield = "motion.tau0"\nrange = {start = 1.0, stop = 2.0, num = 2000}\n', "",
+     "sweep.axis makes 2000 points, more than the limit of 1000"),
+    (AXES, 'mode = "zip"', 'sweep.mode = "zip" is "zip" but the axes have 3, 2 values'),
+    ('[[sweep.axis]]\nfield = "tau0"\nvalues = [1.0]\n', "", "sweep.axis[0].field = \"tau0\" is not a field"),
+    ('[[sweep.axis]]\nfield = "motion.tau0"\nvalues = [1.0, 1.0]\n', "", "gives the same scene twice"),
+])
+def test_bad_sweep_is_one_line_exit_2_and_creates_nothing(tmp_path, axes, extra, needle):
+    out = tmp_path / "never"
+    p = _cli("sweep", str(_sweep_file(tmp_path, axes, extra=extra)), "--out", str(out))
+    assert p.returncode == 2 and "Traceback" not in p.stderr, p.stderr
+    lines = p.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], lines
+    assert not out.exists()
+
+
+def test_max_points_raises_the_limit_and_loading_a_sweep_as_a_scene_says_what_to_do(tmp_path):
+    many = _sweep_file(tmp_path, '[[sweep.axis]]\nfield = "motion.tau0"\nrange = {start = 1.0, stop = 2.0, num = 1200}\n')
+    assert len(load_sweep(many, max_points=1200).points) == 1200
+    with pytest.raises(runtime.SceneError, match="is a sweep scene: run it with `rotplate sweep`"):
+        load_scene(many)
+
+
+# ---------------------------------------------------------------------------
+# running
+
+
+def test_results_equal_the_points_run_one_by_one(tmp_path, client):
+    sw = load_sweep(_sweep_file(tmp_path, AXES), changes=TINY_BASE)
+    res = runtime.sweep(sw, client, out=tmp_path / "out")
+    assert res.status == "complete" and res.computed == 6
+    table = pd.read_csv(tmp_path / "out" / "points.csv")
+    assert list(table.columns[:4]) == ["motion.tau0", "model.order", "status", "message"]
+    assert {"peak_tip_deflection", "peak_tip_time", "t_stop", "rhs_evaluations", "wall_time",
+            "power_balance"} <= set(table.columns)
+    for p, (_, row) in zip(sw.points, table.iterrows()):
+        alone = S.simulate(p.scene)
+        assert row["peak_tip_deflection"] == alone.peak_tip[0] and row["rhs_evaluations"] == alone.nfev
+        data = np.load(tmp_path / "out" / "points" / p.id / "trajectory.npz")
+        np.testing.assert_array_equal(data["q"], alone.q)
+        assert load_scene(tmp_path / "out" / "points" / p.id / "scene.toml") == p.scene
+    ds = res.to_xarray()
+    assert ds["peak_tip_deflection"].dims == ("motion.tau0", "model.order")
+    assert float(ds["peak_tip_deflection"].sel({"motion.tau0": 6.0, "model.order": "hoc"})) == \
+        table.query("`motion.tau0` == 6.0 and `model.order` == 'hoc'")["peak_tip_deflection"].item()
+    assert res.to_dataframe().shape[0] == 6
+    again = runtime.sweep(sw, client, out=tmp_path / "out")        # nothing left to do
+    assert again.computed == 0
+    assert pd.read_csv(tmp_path / "out" / "points.csv").equals(table)
+
+
+def test_diverged_points_are_results(tmp_path, client):
+    axes = '[[sweep.axis]]\nfield = "model.order"\nvalues = ["foac", "hoc"]\n'
+    sw = load_sweep(_sweep_file(tmp_path, axes, base="torque60_hoc.toml"),
+                    changes={"modes.Nx": 2, "modes.Ny": 2, "time.t_end": 0.5, "output.plots": False})
+    res = runtime.sweep(sw, client, out=tmp_path / "out")
+    by = {r["model.order"]: r for r in res.rows}
+    assert by["foac"]["status"] == "diverged" and by["hoc"]["status"] == "ok"
+    assert res.status == "complete" and (tmp_path / "out" / "points" / by["foac"]["id"] / "trajectory.npz").exists()
+
+
+def test_a_worker_that_dies_is_retried_once_then_the_point_is_failed(tmp_path, client):
+    axes = '[[sweep.axis]]\nfield = "time.t_end"\nvalues = [0.1, 600.0, 0.2]\n'
+    sw = load_sweep(_sweep_file(tmp_path, axes), changes={"modes.Nx": 2, "modes.Ny": 2, "output.plots": False})
+    long_key = f"rotplate-point-{sw.points[1].id}-"
+    kills = []
+
+    def killer():
+        deadline = time.time() + 300
+        while len(kills) < 2 and time.time() < deadline:
+            where = [w for w, keys in client.processing().items() if any(str(k).startswith(long_key) for k in keys)]
+            if where:
+                pid = client.run(os.getpid, workers=where)[where[0]]
+                time.sleep(1.0)
+                os.kill(pid, signal.SIGKILL)
+                kills.append(pid)
+                time.sleep(3.0)
+            time.sleep(0.2)
+
+    t = threading.Thread(target=killer, daemon=True)
+    t.start()
+    res = runtime.sweep(sw, client, out=tmp_path / "out")
+    t.join(10)
+    assert len(kills) == 2
+    status = [r["status"] for r in res.rows]
+    assert status == ["ok", "failed", "ok"] and res.status == "incomplete"
+    assert "worker died twice" in res.rows[1]["message"]
+    assert not (tmp_path / "out" / "points" / sw.points[1].id).exists()
+    client.wait_for_workers(2, timeout=60)
+
+
+def test_resume_after_the_driver_is_killed(tmp_path):
+    axes = '[[sweep.axis]]\nfield = "motion.tau0"\nvalues = [2.0, 3.0, 4.0, 5.0, 6.0, 7.0]\n'
+    path = _sweep_file(tmp_path, axes)
+    sets = ["--set", "modes.Nx=3", "--set", "modes.Ny=3", "--set", "time.t_end=2.0", "--set", "output.plots=false"]
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "runtime", "sweep", str(path), *sets, "--out", str(out),
+                             "--workers", "1", "--quiet"], cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 300
+    while time.time() < deadline:
+        done = [d for d in (out / "points").glob("*") if (d / "summary.json").exists()] if (out / "points").exists() else []
+        if len(done) >= 2:
+            break
+        time.sleep(0.2)
+    proc.kill()                                                   # kill -9 of the driver
+    proc.communicate(timeout=60)
+    saved = {d.name for d in (out / "points").iterdir() if not d.name.startswith(".")}
+    assert 2 <= len(saved) < 6
+    p = _cli("sweep", str(path), *sets, "--out", str(out), "--workers", "2", "--quiet")
+    assert p.returncode == 0, p.stderr
+    assert f"{len(saved)} done before, {6 - len(saved)} to compute" in p.stderr
+    resumed = pd.read_csv(out / "points.csv")
+    full = tmp_path / "full"
+    assert _cli("sweep", str(path), *sets, "--out", str(full), "--workers", "2", "--quiet").returncode == 0
+    straight = pd.read_csv(full / "points.csv")
+    assert resumed.drop(columns="wall_time").equals(straight.drop(columns="wall_time"))
+    assert (resumed["status"] == "ok").all()
+
+
+def test_sweep_on_a_scheduler_and_worker_started_as_processes(tmp_path):
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    dask = str(Path(sys.executable).with_name("dask"))
+    sched_file = tmp_path / "scheduler.json"
+    sched = subprocess.Popen([dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                              "--scheduler-file", str(sched_file)], env=env, stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
+    worker = None
+    try:
+        deadline = time.time() + 60
+        while not sched_file.exists() and time.time() < deadline:
+            time.sleep(0.2)
+        address = json.loads(sched_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        worker = subprocess.Popen([dask, "worker", "--scheduler-file", str(sched_file), "--nthreads", "1",
+                                   "--nworkers", "2", "--no-dashboard"], env=env, cwd=tmp_path,
+                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        path = _sweep_file(tmp_path, AXES)
+        sets = ["--set", "modes.Nx=2", "--set", "modes.Ny=2", "--set", "time.t_end=0.2"]
+        p = _cli("sweep", str(path), *sets, "--scheduler", address, "--out", str(tmp_path / "out"), "--quiet")
+        assert p.returncode == 0, p.stderr
+        table = pd.read_csv(tmp_path / "out" / "points.csv")
+        assert len(table) == 6 and (table["status"] == "ok").all()
+        bad = _cli("sweep", str(path), "--scheduler", "tcp://127.0.0.1:1", "--out", str(tmp_path / "x"))
+        assert bad.returncode == 2 and "--scheduler tcp://127.0.0.1:1: cannot connect" in bad.stderr
+    finally:
+        for proc in (worker, sched):
+            if proc is not None:
+                proc.terminate()
+                proc.wait(30)
+
+
+# ---------------------------------------------------------------------------
+# pictures and modal sweeps
+
+
+def test_campbell_crossings_are_where_a_locus_meets_an_excitation_line():
+    from runtime.sweep_plots import campbell_crossings
+    rpm = np.linspace(0.0, 600.0, 7)
+    hz = np.column_stack([np.full(7, 5.0), 2.0 + rpm / 60.0 * 0.5])      # a flat and a rising locus
+    xs = campbell_crossings(rpm, hz, 2)
+    found = {(n, k): (r, f) for n, k, r, f in xs}
+    assert found[(1, 1)] == pytest.approx((300.0, 5.0)) and found[(2, 1)] == pytest.approx((150.0, 5.0))
+    assert found[(1, 2)] == pytest.approx((240.0, 4.0))                 # 2 + 0.5 x = x at x = 4 Hz
+    assert found[(2, 2)] == pytest.approx((80.0, 80.0 / 30.0))
+
+
+def test_a_modal_sweep_over_spin_gives_the_modal_frequencies_and_a_campbell_diagram(tmp_path, client):
+    sw = load_sweep(ROOT / "scenes" / "sweep_campbell.toml",
+                    changes={"sweep.axis": [{"field": "modal.Omega", "values": [0.0, 50.0, 100.0]}],
+                             "modes.Nx": 3, "modes.Ny": 4})
+    res = runtime.sweep(sw, client, out=tmp_path / "out")
+    assert res.status == "complete" and (tmp_path / "out" / "campbell.png").exists()
+    table = pd.read_csv(tmp_path / "out" / "points.csv")
+    alone = runtime.modal(sw.points[1].scene)                         # the same point, run alone
+    assert sw.points[1].scene.modal.Omega == (50.0,)
+    nu = alone.dimensional(alone.omega_sorted[0]) / (2 * np.pi)
+    np.testing.assert_allclose(table.loc[1, [f"nu_{k}_hz" for k in range(1, 9)]].to_numpy(float), nu, rtol=1e-12)
+    assert table["modal.Omega"].tolist() == [0.0, 50.0, 100.0]
