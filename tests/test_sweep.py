@@ -281,3 +281,17 @@ def test_a_modal_sweep_over_spin_gives_the_modal_frequencies_and_a_campbell_diag
     nu = alone.dimensional(alone.omega_sorted[0]) / (2 * np.pi)
     np.testing.assert_allclose(table.loc[1, [f"nu_{k}_hz" for k in range(1, 9)]].to_numpy(float), nu, rtol=1e-12)
     assert table["modal.Omega"].tolist() == [0.0, 50.0, 100.0]
+
+
+def test_a_modal_sweep_over_the_hub_ratio_gives_a_veering_map(tmp_path, client):
+    sw = load_sweep(_sweep_file(tmp_path, '[[sweep.axis]]\nfield = "modal.delta"\nvalues = [0.0, 2.0]\n',
+                                base="fig6_veering.toml", name="v"),
+                    changes={"modal.gamma_range": [0.0, 16.0, 81], "output.plots": True})
+    res = runtime.sweep(sw, client, out=tmp_path / "out")
+    assert res.status == "complete" and (tmp_path / "out" / "veering_map.png").exists()
+    for p, row in zip(sw.points, res.rows):
+        alone = runtime.modal(p.scene)
+        assert row["events"] == len(alone.events) and row["n_spins"] == 81
+        for e in alone.events:
+            assert f"{e.modes[0]}-{e.modes[1]} {e.kind}" in row["event_list"]
+    assert res.rows[1]["events"] >= 3                 # delta = 2: the paper's Fig. 6 events
