@@ -37,7 +37,8 @@ import cffi
 
 from .cache import MODULE_PREFIX, cache_dir
 from .errors import KernelBuildError
-from .locks import FileLockTimeout, locked
+from .provenance import cpu_model as _cpu_model
+from .locks import FileLockTimeout, lock_timeout, locked, process_alive
 from .resources import csrc_dir, generated_dir
 
 CFLAGS = ("-O3", "-std=c99", "-fno-math-errno", "-march=native")
@@ -127,17 +128,6 @@ def _glue(structure: str, prefix: str, motion: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _cpu_model() -> str:
-    """CPU model (``-march=native`` code must not be shared across CPU types)."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
-
-
 def _compiler_available() -> bool:
     cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
     return shutil.which(os.environ.get("CC", cc).split()[0]) is not None
@@ -207,14 +197,6 @@ def _valid(lib: Path, stamp: Path) -> bool:
 _LOADED: dict = {}
 
 
-def _lock_timeout() -> float:
-    text = os.environ.get("ROTPLATE_LOCK_TIMEOUT", "").strip()
-    try:
-        return float(text) if text else LOCK_TIMEOUT
-    except ValueError:
-        return LOCK_TIMEOUT
-
-
 def _load_or_build(modname: str, files: dict, cdef: str, glue: str, defines: list):
     if modname in _LOADED:
         return _LOADED[modname]
@@ -225,7 +207,7 @@ def _load_or_build(modname: str, files: dict, cdef: str, glue: str, defines: lis
         if module is not None:
             break
         try:
-            with locked(root / f"{modname}.lock", _lock_timeout()):
+            with locked(root / f"{modname}.lock", lock_timeout(LOCK_TIMEOUT)):
                 module = _try_import(lib, stamp, modname)     # another process may have built it
                 if module is None:
                     _remove_stale_builds(root)
@@ -256,18 +238,8 @@ def _remove_stale_builds(root: Path) -> None:
     """Build folders whose process is gone (killed during a compile)."""
     for d in root.glob(".build-*"):
         pid = d.name.split("-")[1] if d.name.count("-") >= 2 else ""
-        if pid.isdigit() and not _alive(int(pid)):
+        if pid.isdigit() and not process_alive(int(pid)):
             shutil.rmtree(d, ignore_errors=True)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
 
 
 def _compile(modname, files, cdef, glue, defines, lib: Path, stamp: Path) -> None:

@@ -353,14 +353,9 @@ def _steal(t0, t1) -> float:
 
 
 def machine_info() -> dict:
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    """The machine a ladder ran on, with its load (``runtime.provenance`` has the rest)."""
+    from .provenance import cpu_model
+    cpu = cpu_model()
     cores = usable_cores()
     try:
         load = os.getloadavg()[0]

@@ -13,7 +13,27 @@ from pathlib import Path
 
 import filelock
 
-__all__ = ["locked", "FileLockTimeout", "lock_holder"]
+__all__ = ["locked", "FileLockTimeout", "lock_holder", "lock_timeout", "process_alive"]
+
+
+def lock_timeout(default: float) -> float:
+    """``$ROTPLATE_LOCK_TIMEOUT`` seconds if set (and a number), else ``default``."""
+    text = os.environ.get("ROTPLATE_LOCK_TIMEOUT", "").strip()
+    try:
+        return float(text) if text else default
+    except ValueError:
+        return default
+
+
+def process_alive(pid: int) -> bool:
+    """Whether a process with this id exists (so the file it left is not stale)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
 
 
 class FileLockTimeout(RuntimeError):

@@ -30,7 +30,7 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from .locks import FileLockTimeout, locked
+from .locks import FileLockTimeout, lock_timeout, locked, process_alive
 
 __all__ = ["OutputError", "ResultDir", "output_problem", "path_problem", "MARKER"]
 
@@ -139,24 +139,6 @@ def _renameat2_exchange():
 _EXCHANGE = _renameat2_exchange()
 
 
-def _alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _lock_timeout() -> float:
-    text = os.environ.get("ROTPLATE_LOCK_TIMEOUT", "").strip()
-    try:
-        return float(text) if text else LOCK_TIMEOUT
-    except ValueError:
-        return LOCK_TIMEOUT
-
-
 def _why(e: OSError) -> str:
     return e.strerror or str(e)
 
@@ -235,7 +217,7 @@ class ResultDir:
         os.chmod(self.staging, mode)
         lock = self.dest.parent / f".{self.dest.name}.lock"
         try:
-            with locked(lock, _lock_timeout()):
+            with locked(lock, lock_timeout(LOCK_TIMEOUT)):
                 self._remove_stale()
                 self._swap()
         except FileLockTimeout as e:
@@ -264,9 +246,9 @@ class ResultDir:
         """Staging folders of processes that are gone (killed while writing)."""
         for p in self.dest.parent.glob(f".{self.dest.name}.tmp-*"):
             pid = p.name[len(self.dest.name) + 6:].split("-")[0]
-            if p != self.staging and pid.isdigit() and not _alive(int(pid)):
+            if p != self.staging and pid.isdigit() and not process_alive(int(pid)):
                 shutil.rmtree(p, ignore_errors=True)
         for p in self.dest.parent.glob(f".{self.dest.name}.old-*"):
             pid = p.name.rsplit("-", 1)[-1]
-            if pid.isdigit() and not _alive(int(pid)):
+            if pid.isdigit() and not process_alive(int(pid)):
                 shutil.rmtree(p, ignore_errors=True)

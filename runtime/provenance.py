@@ -64,7 +64,8 @@ def compiler() -> str:
 
 
 @lru_cache(maxsize=1)
-def _cpu_model() -> str:
+def cpu_model() -> str:
+    """The CPU's model name (``/proc/cpuinfo``), else what the platform says."""
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):
@@ -76,7 +77,7 @@ def _cpu_model() -> str:
 
 def machine() -> dict:
     """Host name, CPU model, usable cores, operating system."""
-    return {"hostname": socket.gethostname(), "cpu": _cpu_model(), "cores": usable_cores(),
+    return {"hostname": socket.gethostname(), "cpu": cpu_model(), "cores": usable_cores(),
             "platform": platform.platform(), "arch": platform.machine()}
 
 
