@@ -194,7 +194,7 @@ def cmd_run(args) -> int:
         print(f"  note: {d['message']}")
     print(f"  wrote {len(files)} files to {out}")
     if flag.count > during_run:
-        _say_interrupted(flag, "while writing the results (written, without plots)")
+        _say_interrupted(flag, "while writing the results (the set was completed first)")
     return exit_status(flag.signum) if flag else 0
 
 
@@ -244,7 +244,7 @@ def cmd_modes(args) -> int:
     print(res.event_table())
     print(f"  wrote {len(files)} files to {out}")
     if flag:
-        return _say_interrupted(flag, "while writing the results (written, without plots)")
+        return _say_interrupted(flag, "while writing the results (the set was completed first)")
     return 0
 
 

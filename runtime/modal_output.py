@@ -67,8 +67,8 @@ def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = No
     ``plots`` / ``csv`` default to the scene's [output] flags (True without a
     scene); ``nodal`` maps 1-based mode -> list of spins (default: the modes of
     the events at spins around each event, see ``modal_plots.default_nodal_plan``).
-    A stop signal while writing is held until the data files are written (the
-    plots are then left out; ``stop`` tells the caller).  Returns {name: path}."""
+    A stop signal meanwhile is held: the plots are left out if they were not
+    drawn yet, and the set is completed (``stop`` tells the caller).  Returns {name: path}."""
     with stop_requests(stop) as stop:
         files = modal_files(result, plots=plots, csv=csv, nodal=nodal, stop=stop)
         names = write_files(files, out_dir)

@@ -77,9 +77,9 @@ def write_result(res: Result, out_dir, csv: bool = True, plots: bool = True, net
                  stop: StopFlag | None = None) -> list[str]:
     """Write the run's files into ``out_dir`` as one set; returns their names.
 
-    A stop signal during the writing is held until the essential files are in
-    place (the plots are then left out); ``stop`` (a :class:`StopFlag`) tells
-    the caller it arrived (``stop.count`` grows).  Raises
+    A stop signal meanwhile is held: the plots are left out if they were not
+    drawn yet, and the set is completed and swapped in; ``stop`` (a
+    :class:`StopFlag`) tells the caller it arrived (``stop.count`` grows).  Raises
     :class:`runtime.outdir.OutputError` when the files cannot be written (the
     folder's previous content is then unchanged)."""
     with stop_requests(stop) as stop:

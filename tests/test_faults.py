@@ -385,7 +385,7 @@ def test_signal_while_computing_the_energies_keeps_what_was_done(tmp_path, injec
     _consistent(out)
 
 
-def test_signal_while_writing_finishes_the_set_without_plots(tmp_path, inject):
+def test_signal_while_writing_completes_the_set(tmp_path, inject):
     out = tmp_path / "r"
     proc = _start("run", "scenes/torque5_hoc.toml", *TINY, "--out", str(out), inject=inject,
                   ROTPLATE_TEST_SLOW_WRITE=0.3)
@@ -395,9 +395,10 @@ def test_signal_while_writing_finishes_the_set_without_plots(tmp_path, inject):
     proc.send_signal(signal.SIGINT)
     stdout, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "Traceback" not in stderr, stderr
-    assert "while writing the results" in stderr
+    assert "while writing the results (the set was completed first)" in stderr
     assert _strict(out / "summary.json")["status"] == "ok"
-    assert not (out / "tip.png").exists()
+    assert {p.name for p in out.iterdir()} == {"scene.toml", "summary.json", "timing.json", "trajectory.npz",
+                                              "trajectory.csv", "tip.png", "energy.png"}
     _consistent(out)
 
 
