@@ -2,8 +2,11 @@
 
 Writes, for each structure, ``<s>_equations.json`` (the derived terms),
 ``<s>_model.h`` (the coefficient-array struct), ``<s>_cdef.h`` (cffi
-declarations) and one ``<s>_<order>.c`` + ``.json`` per model order, plus the
-shared ``contract.h``.  The output is deterministic.
+declarations) and, for the paper's structures, one ``<s>_<order>.c`` +
+``.json`` per model order, plus the shared ``contract.h``.  The extended
+structures (``plate_ext``, ``beam_ext``: setting angle, tip body, damping) have
+no standard variant: a scene asks for its own effect set, rendered by the
+runtime from the same equations.  The output is deterministic.
 """
 from __future__ import annotations
 
@@ -22,7 +25,10 @@ except ImportError:
 
 from . import codegen, export, field, lagrange
 
-STRUCTURES = {"plate": field.plate, "beam": field.beam}
+STRUCTURES = {"plate": field.plate, "beam": field.beam,
+              "plate_ext": field.plate_ext, "beam_ext": field.beam_ext}
+#: Structures whose model-order variants are written to generated/.
+STANDARD_VARIANTS = ("plate", "beam")
 
 
 def build(structure_name: str) -> dict[str, str]:
@@ -33,6 +39,8 @@ def build(structure_name: str) -> dict[str, str]:
              f"{structure_name}_model.h": codegen.render_header(data)}
     prefixes = []
     for order, effects in data["orders"].items():
+        if structure_name not in STANDARD_VARIANTS:
+            break
         files.update(codegen.render_variant(data, effects))
         prefixes.append(f"{structure_name}_{order}")
     files[f"{structure_name}_cdef.h"] = codegen.render_cdef(data, prefixes)

@@ -72,6 +72,14 @@ def integral01(p: Poly) -> Fraction:
     return sum((c / (i + 1) for i, c in enumerate(p)), Fraction(0))
 
 
+def value(p: Poly, x: Fraction) -> Fraction:
+    """Exact value ``p(x)`` at a rational point."""
+    out = Fraction(0)
+    for c in reversed(p):
+        out = out * x + c
+    return out
+
+
 def degree(p: Poly) -> int:
     return len(p) - 1
 

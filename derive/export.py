@@ -20,6 +20,13 @@ def _label(eqs: Equations, k: tuple) -> str:
     return _kernel_label(eqs.structure, k)
 
 
+def _effect_info(e: FX.Effect) -> dict:
+    info = {"order": e.order, "description": e.description, "symbol": e.symbol, "core": e.core}
+    if e.family is not None:             # extension effects only: the paper's data stay as they are
+        info.update(family=e.family, energy=e.energy)
+    return info
+
+
 def to_data(eqs: Equations) -> dict:
     st = eqs.structure
     tensors = {}
@@ -44,9 +51,7 @@ def to_data(eqs: Equations) -> dict:
         "structure": st.name,
         "generator": GENERATOR,
         "params": [str(p) for p in st.params],
-        "effects": {e: {"order": FX.EFFECTS[e].order, "description": FX.EFFECTS[e].description,
-                        "symbol": FX.EFFECTS[e].symbol, "core": FX.EFFECTS[e].core}
-                    for e in present},
+        "effects": {e: _effect_info(FX.EFFECTS[e]) for e in present},
         "orders": {o: [e for e in FX.effects_of_order(o) if e in present] for o in FX.ORDERS},
         "tensors": tensors,
         "records": records,

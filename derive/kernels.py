@@ -12,6 +12,10 @@ count.  Kernels are plain nested tuples, so they hash, compare and serialize:
     ("mul", K1, K2)           K1_I K2_J (indices concatenated)  rank r1 + r2
     ("rint", var, K)          int_0^var K d var                 rank of K
     ("mono", px, pz)          xi^px zeta^pz (a weight)          rank 0
+    ("rint_from", var, c, K)  int_c^var K d var (c a rational    rank of K
+                              written as text, e.g. "1/2")
+    ("at", var, c, K)         K with var = c: a kernel constant  rank of K
+                              in var (a field at a point)
 
 Every operation preserves separability in ``xi`` and ``zeta``, so a kernel is
 stored as two families of 1-D polynomials: ``fx[r_1..r_k]`` and
@@ -20,6 +24,7 @@ stored as two families of 1-D polynomials: ``fx[r_1..r_k]`` and
 """
 from __future__ import annotations
 
+from fractions import Fraction
 from functools import lru_cache
 from itertools import product
 
@@ -54,6 +59,16 @@ def mono(px: int = 0, pz: int = 0) -> tuple:
     return ("mono", px, pz)
 
 
+def rint_from(var: str, origin, k: tuple) -> tuple:
+    """``int_origin^var k d var`` (``origin`` a rational, kept as text)."""
+    return ("rint_from", var, str(Fraction(origin)), k)
+
+
+def at(var: str, value, k: tuple) -> tuple:
+    """``k`` evaluated at ``var = value`` (``value`` a rational, kept as text)."""
+    return ("at", var, str(Fraction(value)), k)
+
+
 def rank(k: tuple) -> int:
     """Number of mode indices a kernel carries."""
     tag = k[0]
@@ -63,6 +78,8 @@ def rank(k: tuple) -> int:
         return 0
     if tag in ("d", "rint"):
         return rank(k[2])
+    if tag in ("rint_from", "at"):
+        return rank(k[3])
     if tag == "mul":
         return rank(k[1]) + rank(k[2])
     raise ValueError(f"unknown kernel node {k!r}")
@@ -82,6 +99,8 @@ def name(k: tuple) -> str:
         return f"d_{k[1]}_{name(k[2])}"
     if tag == "rint":
         return f"rint_{k[1]}({name(k[2])})"
+    if tag in ("rint_from", "at"):
+        return f"{tag}_{k[1]}{k[2].replace('/', '_')}({name(k[3])})"
     if tag == "mul":
         return f"({name(k[1])}*{name(k[2])})"
     raise ValueError(f"unknown kernel node {k!r}")
@@ -101,6 +120,8 @@ def symmetries(k: tuple) -> list[tuple[int, ...]]:
         return [ident]
     if tag in ("d", "rint"):
         return symmetries(k[2])
+    if tag in ("rint_from", "at"):
+        return symmetries(k[3])
     if tag == "mul":
         r1 = rank(k[1])
         s1, s2 = symmetries(k[1]), symmetries(k[2])
@@ -128,6 +149,21 @@ def separable(k: tuple, nx: int, nz: int, basis=B.ClampedChebyshevBasis()):
     if tag in ("d", "rint"):
         op = B.deriv if tag == "d" else B.running_integral
         fx, fz = separable(k[2], nx, nz, basis)
+        if k[1] == "xi":
+            return ({i: op(p) for i, p in fx.items()}, fz)
+        if k[1] == "zeta":
+            return (fx, {i: op(p) for i, p in fz.items()})
+        raise ValueError(f"unknown variable {k[1]!r} in kernel {k!r}")
+    if tag in ("rint_from", "at"):
+        c = Fraction(k[2])
+        if tag == "at":
+            def op(p):
+                return B.poly([B.value(p, c)])
+        else:
+            def op(p):
+                q = B.running_integral(p)
+                return B.add(q, B.poly([-B.value(q, c)]))
+        fx, fz = separable(k[3], nx, nz, basis)
         if k[1] == "xi":
             return ({i: op(p) for i, p in fx.items()}, fz)
         if k[1] == "zeta":

@@ -77,7 +77,8 @@ class Record:
 class Equations:
     """All derived terms of one structure, keyed by destination.
 
-    Destinations: ``T``, ``U`` (energies), ``p_theta`` (hub momentum
+    Destinations: ``T``, ``U`` (energies), ``Rdiss`` (the Rayleigh dissipation
+    function, extended fields only), ``p_theta`` (hub momentum
     dT/dOmega), ``M00``, ``M0n``, ``Mm0``, ``Mmn`` (mass matrix blocks),
     ``R0``, ``Rm`` (the remaining terms of the theta and q equations, so that
     ``Q0 = tau - R0`` and ``Qm = -Rm``), and the Jacobian of the residuals
@@ -109,21 +110,24 @@ def _kernel_label(structure: Structure, k: tuple) -> str:
     raise KeyError(f"give kernel {K.name(k)} a short name in the structure's kernel_names")
 
 
-def _monomials(expr: sp.Expr, fields) -> list[tuple[sp.Expr, tuple]]:
-    """Split an energy density into (coefficient, field-factor tuple) monomials."""
+def _monomials(expr: sp.Expr, fields, markers=()) -> list[tuple[sp.Expr, tuple, tuple]]:
+    """Split an energy density into (coefficient, field-factor tuple, marker
+    tuple) monomials; the markers (``cb``, ``sb``) stay in the coefficient."""
     syms = list(fields)
     out = []
     for term in sp.Add.make_args(sp.expand(expr)):
         powers = sp.Poly(term, *syms).monoms()[0] if term.free_symbols & set(syms) else (0,) * len(syms)
         factors = tuple(s for s, p in zip(syms, powers) for _ in range(p))
         coef = sp.simplify(term / sp.Mul(*factors))
-        out.append((coef, factors))
+        mpow = coef.as_powers_dict()
+        marks = tuple(str(m) for m in markers for _ in range(int(mpow.get(m, 0))))
+        out.append((coef, factors, marks))
     return out
 
 
-def _deformation_order(structure: Structure, factors) -> str:
-    foreshortening = any(structure.fields[f].deformation_order > 1 for f in factors)
-    total = sum(structure.fields[f].deformation_order for f in factors)
+def _deformation_order(fields, factors) -> str:
+    foreshortening = any(fields[f].deformation_order > 1 for f in factors)
+    total = sum(fields[f].deformation_order for f in factors)
     if not foreshortening:
         return "zero"
     return "foac" if total <= 2 else "hoc"
@@ -139,22 +143,31 @@ class _Indexer:
         return sp.Symbol(f"i{next(self._count)}", integer=True)
 
 
-def _energy_in_index_form(eqs: Equations, density: sp.Expr, indexer: _Indexer):
-    """Per effect: the energy as a SymPy expression in indexed arrays."""
+def _energy_in_index_form(eqs: Equations, density: sp.Expr, indexer: _Indexer, energy: str = "T",
+                          fields=None, area=None, prefix: tuple = ()):
+    """Per effect: the energy as a SymPy expression in indexed arrays.
+
+    ``density`` is per unit reference area (``area`` the structure's area
+    element) for the body itself; a point body gives its energy with its own
+    point-evaluated ``fields``, ``area = 1`` and its name as the signature
+    ``prefix``.  ``energy``: "T", "U" or "R" (Rayleigh dissipation)."""
     st = eqs.structure
+    fields = st.fields if fields is None else fields
+    area = st.area_element if area is None else area
     by_effect: dict[str, sp.Expr] = {}
-    for coef, factors in _monomials(density, st.fields):
-        effect = FX.effect_of_signature(tuple(str(f) for f in factors))
-        order = _deformation_order(st, factors)
+    for coef, factors, marks in _monomials(density, fields, st.markers):
+        signature = prefix + marks + tuple(str(f) for f in factors)
+        effect = FX.effect_of_signature(signature, energy)
+        order = _deformation_order(fields, factors)
         if order != effect.order:
             raise AssertionError(f"effect {effect.name}: catalog says {effect.order}, "
                                  f"the field gives {order} for {factors}")
         eqs.effect_orders[effect.name] = effect.order
         weight = sp.Poly(coef, xi, zeta)
-        modal = [st.fields[f] for f in factors]
+        modal = [fields[f] for f in factors]
         for (pxz, wcoef) in weight.terms():
             for combo in itertools.product(*(m.terms for m in modal)):
-                c = wcoef * st.area_element * sp.Mul(*(t.coef for t in combo))
+                c = wcoef * area * sp.Mul(*(t.coef for t in combo))
                 kers = [t.kernel for t in combo]
                 vars_ = [t.vars for t in combo]
                 by_effect[effect.name] = by_effect.get(effect.name, 0) + \
@@ -300,9 +313,17 @@ def derive(structure: Structure) -> Equations:
     eqs = Equations(structure)
     indexer = _Indexer()
     kinetic = _energy_in_index_form(eqs, structure.kinetic_density, indexer)
+    for point in structure.points:
+        _add(kinetic, _energy_in_index_form(eqs, point.kinetic, indexer, "T", point.fields, 1, (point.name,)))
     kinetic["hub_inertia"] = J_oh * Omega**2 / 2
     eqs.effect_orders["hub_inertia"] = "zero"
-    strain = _energy_in_index_form(eqs, structure.strain_density, indexer)
+    strain = _energy_in_index_form(eqs, structure.strain_density, indexer, "U")
+    dissipation = _energy_in_index_form(eqs, structure.dissipation_density, indexer, "R") \
+        if structure.dissipation_density != 0 else {}
+    for point in structure.points:
+        if point.dissipation != 0:
+            _add(dissipation, _energy_in_index_form(eqs, point.dissipation, indexer, "R",
+                                                    point.fields, 1, (point.name,)))
 
     dest: dict[str, list[Record]] = {}
 
@@ -337,10 +358,24 @@ def derive(structure: Structure) -> Equations:
         for recs in _records(q_eq, effect, eqs).values():
             put("Rm", recs)
         jacobian(q_eq, "rm", effect)
+    # Rayleigh dissipation R(qd): its own destination (the power balance) and
+    # the generalized forces -dR/dqd in the q rows
+    for effect, Rd in dissipation.items():
+        for recs in _records(Rd, effect, eqs).values():
+            put("Rdiss", recs)
+        q_eq = _diff(Rd, qd[M_IDX])
+        for recs in _records(q_eq, effect, eqs).values():
+            put("Rm", recs)
+        jacobian(q_eq, "rm", effect)
 
     eqs.records = {k: merge(v) for k, v in dest.items()}
     _check_symmetry(eqs)
     return eqs
+
+
+def _add(into: dict, more: dict) -> None:
+    for k, v in more.items():
+        into[k] = into.get(k, 0) + v
 
 
 def _check_symmetry(eqs: Equations) -> None:

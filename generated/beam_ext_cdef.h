@@ -1,0 +1,27 @@
+typedef struct beam_ext_model {
+    int J, Nx, Ny;
+    double a, rhoA, EI, R, J_oh, cb, sb, m_t, I_t, c_K, c_M;
+    double *work;
+    int P_HX_HX, Px_HX_HX, Pz_HX_HX;
+    const double *HX_HX_norm, *HX_HX_F, *HX_HX_Fx, *HX_HX_Fz;
+    const double *psi_psi;
+    const double *one_HX;
+    const double *xi_HX;
+    int P_psi_HX, Px_psi_HX, Pz_psi_HX;
+    const double *psi_HX_norm, *psi_HX_F, *psi_HX_Fx, *psi_HX_Fz;
+    const double *psi_HX_G, *psi_HX_Gx, *psi_HX_Gz;
+    const double *one_psi;
+    const double *xi_psi;
+    int P_tip_HX_tip_HX, Px_tip_HX_tip_HX, Pz_tip_HX_tip_HX;
+    const double *tip_HX_tip_HX_norm, *tip_HX_tip_HX_F, *tip_HX_tip_HX_Fx, *tip_HX_tip_HX_Fz;
+    const double *tip_psi_tip_psi;
+    const double *one_tip_HX;
+    int P_tip_psi_tip_HX, Px_tip_psi_tip_HX, Pz_tip_psi_tip_HX;
+    const double *tip_psi_tip_HX_norm, *tip_psi_tip_HX_F, *tip_psi_tip_HX_Fx, *tip_psi_tip_HX_Fz;
+    const double *tip_psi_tip_HX_G, *tip_psi_tip_HX_Gx, *tip_psi_tip_HX_Gz;
+    const double *one_tip_psi;
+    const double *tip_psi_x_tip_psi_x;
+    const double *one_tip_psi_x;
+    const double *psi_xx_psi_xx;
+    ...;
+} beam_ext_model;
