@@ -20,7 +20,6 @@ import numpy as np
 
 from derive import basis as B
 from derive import coefficients as C
-from derive.effects import effects_of_order
 from derive.kernels import kernel_from_json
 
 from . import build as _build
@@ -82,13 +81,16 @@ class Variant:
 class Model:
     """Generated kernels of one variant with their coefficient arrays filled in."""
 
-    def __init__(self, body, hub: Hub, Nx: int, Ny: int, effects, motion: str):
-        structure = body.structure
+    def __init__(self, body, hub: Hub, Nx: int, Ny: int, effects, motion: str, tip=None, damping=None,
+                 extended: bool | None = None):
+        from . import extensions as X
+        structure = X.structure_of(body, hub, tip, damping, extended)
         if motion not in MOTIONS:
             raise ValueError(f"motion must be one of {MOTIONS}, not {motion!r}")
         data = _build.equations(structure)
         self.effects = tuple(e for e in data["effects"] if e in set(effects))
         self.body, self.hub, self.Nx, self.Ny, self.J = body, hub, Nx, Ny, Nx * Ny
+        self.tip, self.damping, self.structure = tip, damping, structure
         self.variant = Variant(structure, self.effects, motion)
         self.motion = motion
         self.module = _build.build(structure, self.effects, motion)
@@ -99,7 +101,8 @@ class Model:
         self._keep = []
         s = self.ffi.new(f"{structure}_model *")
         s.J, s.Nx, s.Ny = self.J, Nx, Ny
-        values = dict(body.kernel_parameters(), R=hub.R, J_oh=hub.J_oh)
+        values = X.parameter_values(body, hub, tip, damping, extended)
+        self.values = values
         for p in data["params"]:
             setattr(s, p, values[p])
         fields = set(_build.variant_metadata(structure, self.effects)["fields"])
@@ -186,12 +189,44 @@ class Model:
                 "effects": list(self.effects), "module": self.module.__name__,
                 "cflags": list(_build.CFLAGS)}
 
+    # -- structural damping (extended structures) -------------------------
+    def damping_matrix(self) -> np.ndarray:
+        """``C`` (J x J) of the Rayleigh dissipation ``R = 1/2 qd^T C qd``: the generalized
+        damping forces are ``-C qd`` (zero without damping effects)."""
+        if not hasattr(self, "_C"):
+            self._C = damping_matrix(self.structure, self.effects, self.values, self.Nx, self.Ny)
+        return self._C
+
+    def dissipation(self, qd) -> float:
+        """Rayleigh dissipation function ``R(qd)`` [W / 2]: the power lost is ``2 R``."""
+        qd = self._vec(qd)
+        return 0.5 * float(qd @ self.damping_matrix() @ qd)
+
+
+def damping_matrix(structure: str, effects, values: dict, Nx: int, Ny: int) -> np.ndarray:
+    """``C`` of ``R = 1/2 qd^T C qd`` from the derived ``Rdiss`` records of ``effects``."""
+    from .coefs import evaluate
+    data = _build.equations(structure)
+    recs = [r for r in data["records"].get("Rdiss", []) if r["effect"] in set(effects)]
+    J = Nx * Ny
+    C = np.zeros((J, J))
+    arrays = coefficient_arrays(structure, tuple(sorted({r["tensor"] for r in recs})), Nx, Ny)
+    for r in recs:                       # R = sum coef * A[qd, qd]
+        A = arrays[r["tensor"]]
+        C += evaluate(r["coef"], values) * (A + A.T)
+    return C
+
 
 def build_model(body, hub: Hub, Nx: int, Ny: int, order: str = "hoc", motion: str = "free",
-                effects=None) -> Model:
+                effects=None, tip=None, damping=None, extended: bool | None = None) -> Model:
     """Kernels of a model order (or an explicit effect set) for one body
-    (a :class:`Plate`, or a :class:`Beam` with ``Ny = 1``)."""
+    (a :class:`Plate`, or a :class:`Beam` with ``Ny = 1``); with a setting angle
+    (``hub.setting_angle``), a ``tip`` or ``damping`` (runtime.scene_sections),
+    the extended structure and, by default, the order's effects of the families
+    asked for, without those that vanish (``runtime.extensions``)."""
     if body.structure == "beam" and Ny != 1:
         raise ValueError("a beam has one mode family: use Ny = 1")
-    effects = tuple(effects) if effects is not None else effects_of_order(order)
-    return Model(body, hub, Nx, Ny, effects, motion)
+    if effects is None:
+        from .extensions import resolve
+        effects = resolve(order, body, hub, tip, damping, extended=extended).effects
+    return Model(body, hub, Nx, Ny, tuple(effects), motion, tip=tip, damping=damping, extended=extended)

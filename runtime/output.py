@@ -62,7 +62,7 @@ def result_files(res: Result, csv: bool = True, plots: bool = True, netcdf: bool
     files = {"scene.toml": res.scene.to_toml(header=_scene_header(res)).encode(),
              "summary.json": dumps(res.summary()).encode(),
              "timing.json": dumps(res.timing()).encode(),
-             "trajectory.npz": npz_bytes({"q": res.q, "qd": res.qd, **{k: getattr(res, k) for k in SERIES},
+             "trajectory.npz": npz_bytes({"q": res.q, "qd": res.qd, **{k: getattr(res, k) for k in res.series()},
                                           "status": np.array(res.status), "message": np.array(res.message)})}
     if csv:
         files["trajectory.csv"] = csv_text(res.columns()).encode()
@@ -127,6 +127,8 @@ def _plots(res: Result) -> dict[str, bytes]:
     ax.plot(res.t, res.U, label="U (strain)")
     ax.plot(res.t, res.E, "k--", label="T + U")
     ax.plot(res.t, res.work, ":", label="work of the hub torque")
+    if getattr(res, "dissipated", None) is not None:
+        ax.plot(res.t, res.dissipated, "-.", label="dissipated by damping")
     ax.set(xlabel="t [s]", ylabel="energy [J]", title=title)
     ax.legend()
     ax.grid(alpha=0.3)

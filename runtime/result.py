@@ -22,16 +22,20 @@ __all__ = ["Result", "UNITS", "STATUSES", "column_name", "jsonable"]
 
 UNITS = {"t": "s", "theta": "rad", "Omega": "rad/s", "Omegadot": "rad/s^2", "q": "m", "qd": "m/s",
          "tip": "m", "T": "J", "U": "J", "E": "J", "H": "kg m^2/s", "tau": "N m", "power": "W",
-         "work": "J"}
+         "work": "J", "dissipation": "W", "dissipated": "J"}
 
 LONG_NAMES = {"t": "time", "theta": "hub angle", "Omega": "hub speed", "q": "generalized coordinate",
               "qd": "generalized velocity", "tip": "deflection at the monitor point",
               "T": "kinetic energy", "U": "strain energy", "E": "total energy T + U",
               "H": "hub angular momentum dT/dOmega", "tau": "hub torque",
-              "power": "power of the hub torque tau Omega", "work": "work of the hub torque"}
+              "power": "power of the hub torque tau Omega", "work": "work of the hub torque",
+              "dissipation": "power 2R taken out by structural damping",
+              "dissipated": "energy taken out by structural damping"}
 
 #: Scalar series of a trajectory, in table order (then q1..qJ, qd1..qdJ).
 SERIES = ("t", "theta", "Omega", "tip", "T", "U", "E", "H", "tau", "power", "work")
+#: Series a run has only with structural damping (``Result.series()``), after SERIES.
+DAMPING_SERIES = ("dissipation", "dissipated")
 
 #: What a run can end as.
 STATUSES = {
@@ -91,7 +95,9 @@ class Result:
     [rad/s], ``q`` (n, J) [m], ``qd`` (n, J) [m/s], ``tip`` = w(a, b/2) (plate) or w(L) (beam) [m],
     ``T``, ``U``, ``E = T + U`` [J], ``H`` hub angular momentum [kg m^2/s],
     ``tau`` hub torque (applied, or needed by a prescribed motion) [N m],
-    ``power = tau Omega`` [W], ``work`` = its integral from 0 [J].
+    ``power = tau Omega`` [W], ``work`` = its integral from 0 [J];
+    with structural damping ``dissipation = 2 R`` [W] (the power the Rayleigh
+    function takes out) and ``dissipated`` = its integral from 0 [J], else None.
     status: one of :data:`STATUSES`; message says why, with the time.
     provenance: how it was made (``runtime.provenance``: version, source
     revision, kernel, software, machine, command); ``stop_signal``: the signal
@@ -114,6 +120,8 @@ class Result:
     tau: np.ndarray = None
     power: np.ndarray = None
     work: np.ndarray = None
+    dissipation: np.ndarray = None
+    dissipated: np.ndarray = None
     t_stop: float = 0.0
     nfev: int = 0
     nstep: int = 0
@@ -143,10 +151,14 @@ class Result:
     def J(self) -> int:
         return int(self.q.shape[1])
 
+    def series(self) -> tuple[str, ...]:
+        """Names of the scalar series this run has: SERIES, and DAMPING_SERIES with damping."""
+        return SERIES + tuple(k for k in DAMPING_SERIES if getattr(self, k) is not None)
+
     # -- tables -------------------------------------------------------------
     def columns(self) -> dict[str, np.ndarray]:
         """The trajectory as ``{column name with unit: array}`` (see the module docstring)."""
-        cols = {column_name(k, self.units[k]): np.asarray(getattr(self, k)) for k in SERIES}
+        cols = {column_name(k, self.units[k]): np.asarray(getattr(self, k)) for k in self.series()}
         for name, arr in (("q", self.q), ("qd", self.qd)):
             for j in range(self.J):
                 cols[column_name(f"{name}{j + 1}", self.units[name])] = arr[:, j]
@@ -164,7 +176,7 @@ class Result:
         nx, ny = self.scene.modes.Nx, self.scene.modes.Ny
         modes = np.arange(1, self.J + 1)
         data = {k: ("time", np.asarray(getattr(self, k)), {"units": self.units[k], "long_name": LONG_NAMES[k]})
-                for k in SERIES if k != "t"}
+                for k in self.series() if k != "t"}
         for k in ("q", "qd"):
             data[k] = (("time", "mode"), getattr(self, k), {"units": self.units[k], "long_name": LONG_NAMES[k]})
         coords = {"time": ("time", self.t, {"units": "s", "long_name": "time"}),

@@ -42,6 +42,15 @@ Format (defaults in parentheses)::
     [output]     dir ("out/<name>"), plots (true), csv (true)
     [modal]      sigma, mu | [plate];  delta | [hub] R;  gamma | gamma_range | Omega;
                  n_freq (8), track = "mac" | "sorted" ("mac")
+
+Extensions (runtime.scene_extensions, docs/physics_extensions.md)::
+
+    [hub]        setting_angle [deg] (0.0): angle beta of the body about its radial axis
+    [tip]        mass [kg] (required, > 0), inertia [kg m^2] (0.0): rigid tip body
+    [damping]    stiffness_proportional [s] (0.0), mass_proportional [1/s] (0.0)
+
+A scene with any of them is computed with the extended structure and the
+effects of the families it asks for; the paper's scenes are unchanged.
 """
 from __future__ import annotations
 
@@ -54,11 +63,12 @@ from .scene_reader import default_effects, read_scene, read_toml, tomllib
 from .scene_reader import body_effects  # noqa: F401  (public)
 from .scene_sections import (FREE_MOTIONS, KINDS, MAX_MODES, MAX_N_OUT, METHODS,  # noqa: F401
                              MOTION_PARAMETERS, MOTION_TABLES, MOTION_TYPES, PRESCRIBED_MOTIONS,
-                             TORQUE_MOTIONS, TRACKS, Beam, Hub, Integrator, Modal, Modes, Motion,
-                             Output, Plate, TimeGrid)
+                             TORQUE_MOTIONS, TRACKS, Beam, Damping, Hub, Integrator, Modal, Modes,
+                             Motion, Output, Plate, TimeGrid, Tip)
 
 __all__ = [
     "Scene", "Plate", "Beam", "Hub", "Modes", "Motion", "TimeGrid", "Integrator", "Output", "Modal",
+    "Tip", "Damping",
     "load_scene", "scene_from_dict", "validated", "apply_changes", "parse_assignments",
     "cli_error_exit", "SceneError", "body_effects",
     "KINDS", "MOTION_TYPES", "PRESCRIBED_MOTIONS", "TORQUE_MOTIONS", "FREE_MOTIONS",
@@ -76,7 +86,9 @@ class Scene:
     beam (a time scene's body when it has a [beam] section, else None; ``body`` is
     whichever of beam and plate the scene has);
     motion, time, integrator (None for modal scenes); output; modal (None for
-    time scenes); source: the file it came from (not compared).
+    time scenes); source: the file it came from (not compared); tip, damping:
+    the [tip] and [damping] sections (None without them; hub.setting_angle is the
+    third extension, runtime.extensions).
     Modal scenes always use the linearized foac model (docs/physics.md section 3).
     """
 
@@ -95,6 +107,8 @@ class Scene:
     modal: Modal | None
     source: str = field(default="<dict>", compare=False)
     beam: "Beam | None" = None
+    tip: "Tip | None" = None
+    damping: "Damping | None" = None
 
     @property
     def body(self) -> "Plate | Beam":
@@ -110,6 +124,10 @@ class Scene:
         if self.beam is not None:
             d["beam"] = dict(vars(self.beam))
         d["hub"] = _hub_dict(self)
+        if self.tip is not None:
+            d["tip"] = dict(vars(self.tip))
+        if self.damping is not None:
+            d["damping"] = dict(vars(self.damping))
         d["modes"] = {"Nx": self.modes.Nx, "Ny": self.modes.Ny}
         if self.kind == "time":
             d["model"] = {"order": self.order}
@@ -142,9 +160,10 @@ class Scene:
 def _hub_dict(scene: Scene) -> dict:
     """[hub] of to_dict; a modal scene's hub ratio is written as modal.delta
     unless it came from a nonzero hub.R."""
+    extra = {"setting_angle": scene.hub.setting_angle} if scene.hub.setting_angle != 0.0 else {}
     if scene.kind == "modal" and scene.hub.R == 0.0:
-        return {"J_oh": scene.hub.J_oh}
-    return {"R": scene.hub.R, "J_oh": scene.hub.J_oh}
+        return {"J_oh": scene.hub.J_oh, **extra}
+    return {"R": scene.hub.R, "J_oh": scene.hub.J_oh, **extra}
 
 
 def _motion_dict(m: Motion) -> dict:

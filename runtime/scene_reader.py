@@ -27,6 +27,7 @@ from .scene_sections import (DEFAULT_MAX_STEPS, MAX_GAMMA, MAX_MAX_STEPS, MIN_ST
                              TRACKS, Beam, Hub, Integrator, Modal, Modes, Motion, Output, Plate,
                              TimeGrid)
 
+from . import scene_extensions as XT
 from .scene_fields import (_NON_NEGATIVE, _POISSON, _POSITIVE, _FINITE, _Range, _Section, _suggest,
                            _type_name)
 
@@ -114,16 +115,18 @@ def _build_time_scene(d, source, name, kind, description, check_output=True) -> 
     """The sections of a kind = "time" scene, checked in order."""
     plate, beam = _read_body(d, source)
     hub = _read_hub(_Section("hub", d, source))
+    tip, damping = _read_extensions(d, source)
     modes = _read_modes(_Section("modes", d, source), beam=beam is not None)
     order, effects = _read_model(_Section("model", d, source),
-                                 "beam" if beam is not None else "plate")
+                                 "beam" if beam is not None else "plate",
+                                 ext=(beam if beam is not None else plate, hub, tip, damping))
     motion = _read_motion(_Section("motion", d, source), modes)
     time = _read_time(_Section("time", d, source))
     integrator = _read_integrator(_Section("integrator", d, source), time)
     output = _read_output(_Section("output", d, source), name, check_output)
     return dict(name=name, kind=kind, description=description, order=order, effects=effects,
                 plate=plate, hub=hub, modes=modes, motion=motion, time=time, integrator=integrator,
-                output=output, modal=None, source=source, beam=beam)
+                output=output, modal=None, source=source, beam=beam, **_extension_fields(tip, damping))
 
 
 def _build_modal_scene(d, source, name, kind, description, check_output=True) -> dict:
@@ -132,12 +135,18 @@ def _build_modal_scene(d, source, name, kind, description, check_output=True) ->
     plate = _read_plate(plate_section) if plate_section.present else None
     hub_section = _Section("hub", d, source)
     hub = _read_hub(hub_section)
+    tip, damping = _read_extensions(d, source, modal_plate=plate, modal=True)
     modes = _read_modes(_Section("modes", d, source))
     modal = _read_modal(_Section("modal", d, source), plate, hub, hub_section, modes)
     output = _read_output(_Section("output", d, source), name, check_output)
+    effects = effects_of_order("foac")
+    if XT.X.is_extended(hub, tip, damping):
+        unit = Plate(a=1.0, b=1.0 / modal.sigma, h=1.0, rho=1.0, E=12.0 * (1 - modal.mu ** 2), mu=modal.mu)
+        effects = XT.resolved_effects("foac", None, plate or unit, hub, tip, damping)
     return dict(name=name, kind=kind, description=description, order="foac",
-                effects=effects_of_order("foac"), plate=plate, hub=hub, modes=modes, motion=None,
-                time=None, integrator=None, output=output, modal=modal, source=source)
+                effects=effects, plate=plate, hub=hub, modes=modes, motion=None,
+                time=None, integrator=None, output=output, modal=modal, source=source,
+                **_extension_fields(tip, damping))
 
 
 # ---------------------------------------------------------------------------
@@ -221,11 +230,30 @@ def _read_body(d: dict, source: str) -> tuple[Plate | None, Beam | None]:
 
 
 def _read_hub(s: "_Section") -> Hub:
-    """[hub]: R [m] >= 0 and J_oh [kg m^2] >= 0, both default 0."""
+    """[hub]: R [m] >= 0 and J_oh [kg m^2] >= 0, both default 0; setting_angle [deg]
+    (runtime.scene_extensions)."""
     s.check_keys()
     return Hub(R=s.number("R", "hub radius R [m]", _NON_NEGATIVE, default=0.0),
                J_oh=s.number("J_oh", "hub moment of inertia J_oh [kg m^2]", _NON_NEGATIVE,
-                             default=0.0))
+                             default=0.0),
+               setting_angle=XT.read_setting_angle(s))
+
+
+def _read_extensions(d: dict, source: str, modal_plate=None, modal: bool = False):
+    """[tip] and [damping] (runtime.scene_extensions); in a modal scene both need a
+    dimensional [plate]."""
+    tip_s, damping_s = _Section("tip", d, source), _Section("damping", d, source)
+    if modal and modal_plate is None:
+        for sec in (tip_s, damping_s):
+            if sec.present:
+                raise SceneError(f"needs a dimensional [plate] in a modal scene (the mass ratio and the "
+                                 f"time scale T* come from it)", field=sec.name, source=source)
+    return XT.read_tip(tip_s), XT.read_damping(damping_s)
+
+
+def _extension_fields(tip, damping) -> dict:
+    """Scene fields of the extension sections (only when present: Scene defaults them)."""
+    return {k: v for k, v in (("tip", tip), ("damping", damping)) if v is not None}
 
 
 def _read_modes(s: "_Section", beam: bool = False) -> Modes:
@@ -242,11 +270,11 @@ def _read_modes(s: "_Section", beam: bool = False) -> Modes:
 
 
 def body_effects(structure: str) -> tuple[str, ...]:
-    """Effects the derived structure has at all (catalog order): every effect for
-    the plate; a beam has no lateral foreshortening v_c (``foreshortening_inertia_y``).
-    Read from ``generated/<structure>_equations.json``."""
+    """Effects the derived structure has at all (catalog order): every one of the
+    paper's effects for the plate; a beam has no lateral foreshortening v_c
+    (``foreshortening_inertia_y``).  Read from ``generated/<structure>_equations.json``."""
     if structure == "plate":
-        return tuple(EFFECTS)
+        return tuple(n for n, e in EFFECTS.items() if e.family is None)
     from .build import equations
     have = set(equations(structure)["effects"])
     return tuple(n for n in EFFECTS if n in have)
@@ -258,23 +286,34 @@ def default_effects(order: str, structure: str = "plate") -> tuple[str, ...]:
     return tuple(e for e in effects_of_order(order) if e in have)
 
 
-def _read_model(s: "_Section", structure: str = "plate") -> tuple[str, tuple[str, ...]]:
+def _read_model(s: "_Section", structure: str = "plate", ext=None) -> tuple[str, tuple[str, ...]]:
     """[model]: order and its resolved effect names (catalog order), restricted to
-    the effects the body's structure has."""
+    the effects the body's structure has.  ``ext = (body, hub, tip, damping)``: a
+    scene asking for an extension gets its effects too, without the vanishing
+    ones (runtime.scene_extensions)."""
     s.check_keys()
     order = s.choice("order", ORDERS, "model order", default="hoc")
-    have = body_effects(structure)
-    kept = tuple(e for e in effects_of_order(order) if e in have)
+    extended = ext is not None and XT.X.is_extended(*ext[1:])
+    families = XT.X.families(*ext[1:]) if ext is not None else ()
+    if extended:
+        have, kept = XT.extended_effects(order, *ext)
+    else:
+        have = body_effects(structure)
+        kept = tuple(e for e in effects_of_order(order) if e in have)
     if "effects" not in s.table:
-        return order, kept
+        return order, (XT.resolved_effects(order, None, *ext) if extended else kept)
     names = s.string_list("effects")
     for i, name in enumerate(names):
+        XT.check_family(s, i, name, families)
         _check_effect(s, i, name, names[:i], order, kept, structure, have)
     core = [n for n, e in EFFECTS.items() if e.core]
-    missing = [n for n in core if n not in names]
+    vanish = XT.vanishing_core(order, *ext) if extended else ()
+    missing = [n for n in core if n not in names and n not in vanish]
     if missing:
         s.fail("effects", f"is missing the core effect '{missing[0]}': every model must "
                f"include {', '.join(core)}", names)
+    if extended:
+        return order, XT.resolved_effects(order, names, *ext)
     return order, tuple(n for n in EFFECTS if n in names)
 
 

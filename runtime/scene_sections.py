@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = [
-    "Plate", "Beam", "Hub", "Modes", "Motion", "TimeGrid", "Integrator", "Output", "Modal",
+    "Plate", "Beam", "Hub", "Modes", "Motion", "TimeGrid", "Integrator", "Output", "Modal", "Tip", "Damping",
     "KINDS", "MOTION_TYPES", "PRESCRIBED_MOTIONS", "TORQUE_MOTIONS", "FREE_MOTIONS",
     "MOTION_PARAMETERS", "MOTION_TABLES", "METHODS", "TRACKS", "MAX_MODES", "MAX_N_OUT",
 ]
@@ -96,7 +96,7 @@ _SECTION_KEYS = {
     "scene": ("name", "kind", "description"),
     "plate": ("a", "b", "h", "rho", "E", "mu"),
     "beam": ("L", "rhoA", "EI"),
-    "hub": ("R", "J_oh"),
+    "hub": ("R", "J_oh", "setting_angle"),
     "modes": ("Nx", "Ny"),
     "model": ("order", "effects"),
     "motion": ("type", "Omega_s", "T", "Omega", "Omega0", "Omega1", "tau0", "tau", "t",
@@ -105,12 +105,14 @@ _SECTION_KEYS = {
     "integrator": ("method", "rtol", "atol", "max_step", "max_steps", "max_wall_time"),
     "output": ("dir", "plots", "csv", "netcdf"),
     "modal": ("sigma", "mu", "delta", "gamma", "gamma_range", "Omega", "n_freq", "track"),
+    "tip": ("mass", "inertia"),
+    "damping": ("stiffness_proportional", "mass_proportional"),
 }
 
 _KIND_SECTIONS = {
-    "time": ("scene", "plate", "beam", "hub", "modes", "model", "motion", "time", "integrator",
-             "output"),
-    "modal": ("scene", "plate", "hub", "modes", "modal", "output"),
+    "time": ("scene", "plate", "beam", "hub", "tip", "damping", "modes", "model", "motion", "time",
+             "integrator", "output"),
+    "modal": ("scene", "plate", "hub", "tip", "damping", "modes", "modal", "output"),
 }
 
 _NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*\Z")
@@ -203,10 +205,34 @@ class Beam:
 
 @dataclass(frozen=True)
 class Hub:
-    """Rigid hub: radius R [m] (>= 0) and moment of inertia J_oh [kg m^2] (>= 0)."""
+    """Rigid hub: radius R [m] (>= 0) and moment of inertia J_oh [kg m^2] (>= 0);
+    setting_angle [deg]: the angle beta of the body about its own radial axis x
+    (the spin axis is (0, cos beta, sin beta) in body axes; 0 is the paper's
+    arrangement, 90 puts a plate in the plane of rotation; docs/physics_extensions.md)."""
 
     R: float = 0.0
     J_oh: float = 0.0
+    setting_angle: float = 0.0
+
+
+@dataclass(frozen=True)
+class Tip:
+    """Rigid body at the free edge's midpoint (x = a, y = b/2; x = L for a beam):
+    mass [kg] (> 0) and inertia [kg m^2] (>= 0), its moment about its centre
+    (isotropic: the same about every axis through the centre)."""
+
+    mass: float
+    inertia: float = 0.0
+
+
+@dataclass(frozen=True)
+class Damping:
+    """Rayleigh (structural) damping: stiffness_proportional c_K [s] (Kelvin-Voigt
+    on the bending strain rates), mass_proportional c_M [1/s] (on the deflection
+    rate); both >= 0.  Modal damping ratio zeta_k = (c_M / omega_k + c_K omega_k) / 2."""
+
+    stiffness_proportional: float = 0.0
+    mass_proportional: float = 0.0
 
 
 @dataclass(frozen=True)

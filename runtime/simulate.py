@@ -76,7 +76,8 @@ def _pause_steps(J: int) -> int:
 def _model_for(scene: Scene) -> Model:
     motion = "prescribed" if scene.motion.prescribed else "free"
     return build_model(scene.body, scene.hub, scene.modes.Nx, scene.modes.Ny,
-                       effects=scene.effects, motion=motion)
+                       effects=scene.effects, motion=motion,
+                       tip=getattr(scene, "tip", None), damping=getattr(scene, "damping", None))
 
 
 class _System:
@@ -361,6 +362,7 @@ def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None
         t, Y, status, message, nfev, nstep = run(system, t_out, integ, progress, stop)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         res, complete = _observables(system, t, Y, stop)
+    _add_dissipation(res, model)
     if not complete and status == "ok":
         status, message = "interrupted", (f"interrupted by {stop.name} while computing the energies; "
                                           f"kept t <= {res.t[-1]:.6g} s" if res.t.size else
@@ -453,14 +455,40 @@ def _cumulative_integral(t: np.ndarray, f: np.ndarray) -> np.ndarray:
     return cumulative_simpson(f, x=t, initial=0.0)
 
 
+def _add_dissipation(res: Result, model: Model) -> None:
+    """Structural damping: the power ``2 R(qd)`` the Rayleigh function takes out of
+    ``T + U`` and its integral (``Result.dissipation``, ``Result.dissipated``)."""
+    C = model.damping_matrix() if hasattr(model, "damping_matrix") else None
+    if C is None or not np.any(C):
+        return
+    res.dissipation = np.einsum("ki,ij,kj->k", res.qd, C, res.qd)
+    res.dissipated = _cumulative_integral(res.t, res.dissipation)
+
+
+def _dissipated(res: Result) -> np.ndarray:
+    """Energy taken out by structural damping up to each output time (0 without it)."""
+    d = getattr(res, "dissipated", None)
+    return d if d is not None else np.zeros_like(res.E)
+
+
+def _energy_decay_check(E: np.ndarray, free_from: float, bound: float) -> dict:
+    """With damping and a free hub, ``T + U`` never increases: largest rise between
+    output samples, relative to the largest ``E`` of the free phase."""
+    rise = float(np.max(np.diff(E), initial=0.0))
+    return _check(f"energy never increases while the hub turns freely with damping (t >= {free_from:g} s)",
+                  _relative(max(rise, 0.0), np.max(np.abs(E))), bound)
+
+
 def physics_checks(res: Result, free_from: float | None, rtol: float) -> dict:
     """Energy, momentum and power-balance checks of a computed trajectory.
 
-    * power balance (always): ``E(t) - E(0) = int_0^t tau Omega dt`` (the
-      integral by Simpson's rule on the output grid), residual relative to
+    * power balance (always): ``E(t) - E(0) = int_0^t (tau Omega - 2 R) dt`` (the
+      integrals by Simpson's rule on the output grid; ``R`` the Rayleigh
+      dissipation of structural damping, 0 without it), residual relative to
       ``max |E - E(0)|`` (or to ``max E`` when nothing changes);
     * while the hub turns freely (``t >= free_from``): relative drift of
-      ``T + U`` and of the hub angular momentum ``dT/dOmega``.
+      ``T + U`` (with damping: that ``T + U`` never increases) and of the hub
+      angular momentum ``dT/dOmega``.
 
     A check fails when its residual exceeds ``CHECK_FACTOR * rtol`` (and 1e-6
     for the quadrature-limited power balance).
@@ -469,15 +497,21 @@ def physics_checks(res: Result, free_from: float | None, rtol: float) -> dict:
     if res.t.size < 2:
         return checks
     scale = max(np.max(np.abs(res.E - res.E[0])), 1e-300)
-    resid = np.max(np.abs(res.E - res.E[0] - res.work)) / max(scale, 1e-12 * np.max(np.abs(res.E)))
+    lost = _dissipated(res)
+    resid = np.max(np.abs(res.E - res.E[0] - res.work + lost)) / max(scale, 1e-12 * np.max(np.abs(res.E)))
     bound = max(CHECK_FACTOR * rtol, 1e-6)
-    checks["power_balance"] = _check("power balance d(T+U)/dt = tau Omega", resid, bound)
+    damped = getattr(res, "dissipated", None) is not None
+    checks["power_balance"] = _check("power balance d(T+U)/dt = tau Omega" + (" - 2 R" if damped else ""),
+                                     resid, bound)
     if free_from is not None and res.t[-1] > free_from:
         sel = res.t >= free_from - 1e-12
         E, H = res.E[sel], res.H[sel]
         bound = CHECK_FACTOR * rtol
-        checks["energy_drift"] = _check(f"energy drift while the hub turns freely (t >= {free_from:g} s)",
-                                        _relative(np.max(np.abs(E - E[0])), np.max(np.abs(E))), bound)
+        if not damped:
+            checks["energy_drift"] = _check(f"energy drift while the hub turns freely (t >= {free_from:g} s)",
+                                            _relative(np.max(np.abs(E - E[0])), np.max(np.abs(E))), bound)
+        else:
+            checks["energy_decay"] = _energy_decay_check(E, free_from, bound)
         # relative to the largest momentum of the run: a full sine pulse returns H to ~0
         checks["momentum_drift"] = _check(f"angular momentum drift while the hub turns freely (t >= {free_from:g} s)",
                                           _relative(np.max(np.abs(H - H[0])), np.max(np.abs(res.H))), bound)
