@@ -202,11 +202,14 @@ def cmd_explain(args) -> int:
     from . import build as _build
     from .model import Variant
 
+    from .extensions import explain_lines, structure_of
     scene = _scene(args, None, "`explain`")
     if scene.kind != "time":
         print(f"{scene.name}: modal scene; linearized {scene.order} model (free vibration at constant spin)")
+        for line in explain_lines(scene):
+            print(line)
         return 0
-    structure = scene.body.structure
+    structure = structure_of(scene.body, scene.hub, scene.tip, scene.damping)
     data = _build.equations(structure)
     motion = "prescribed" if scene.motion.prescribed else "free"
     meta = _build.variant_metadata(structure, scene.effects)
@@ -220,10 +223,12 @@ def cmd_explain(args) -> int:
     left = [e for e in data["effects"] if e not in scene.effects]
     if left:
         print("effects not generated, compiled or evaluated: " + ", ".join(left))
+    for line in explain_lines(scene):
+        print(line)
     print("coefficient arrays:")
     for name in meta["tensors"]:
         t = data["tensors"][name]
-        measure = "dxi dzeta" if structure == "plate" else "dxi"
+        measure = "dxi dzeta" if structure.startswith("plate") else "dxi"
         print(f"  {name:16s} int {t['F_name']} * {t['G_name']} {measure}  (rank {t['rank']}, {t['storage']})")
     return 0
 

@@ -326,7 +326,8 @@ def cost_scaling(scene: Scene, orders=ORDERS, modes=None) -> Scaling:
                 if hasattr(f, "cache_clear"):
                     f.cache_clear()
             t0 = time.perf_counter()
-            model = M.build_model(body, scene.hub, nx, ny, order=order, motion=motion)
+            model = M.build_model(body, scene.hub, nx, ny, order=order, motion=motion,
+                                  tip=getattr(scene, "tip", None), damping=getattr(scene, "damping", None))
             setup = time.perf_counter() - t0
             arrays = M.coefficient_arrays(model.variant.structure, model.tensors, nx, ny)
             nbytes = sum(a.nbytes for a in arrays.values() if isinstance(a, np.ndarray))

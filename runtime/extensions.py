@@ -137,3 +137,37 @@ def resolve(order: str, body, hub, tip=None, damping=None, effects=None,
     values = parameter_values(body, hub, tip, damping, extended)
     dropped = vanishing(structure, chosen, values) if structure.endswith("_ext") else ()
     return Resolution(structure, tuple(e for e in chosen if e not in dropped), dropped, fam, values)
+
+
+def explain_lines(scene) -> list[str]:
+    """What ``rotplate explain`` says about a scene's extensions: the structure, the
+    parameters and the effects of its families that vanish for it (not compiled)."""
+    tip, damping = getattr(scene, "tip", None), getattr(scene, "damping", None)
+    if not is_extended(scene.hub, tip, damping):
+        return []
+    body = scene.body if scene.body is not None else _unit_plate(scene)
+    res = resolve(scene.order, body, scene.hub, tip, damping, effects=None)
+    v = res.values
+    out = [f"extensions: {', '.join(res.families)} (structure {res.structure}, docs/physics_extensions.md)"]
+    if "setting_angle" in res.families or v.get("cb", 1.0) != 1.0:
+        out.append(f"  setting angle beta = {scene.hub.setting_angle:g} deg: spin axis (0, cos beta, sin beta) = "
+                   f"(0, {v['cb']:.6g}, {v['sb']:.6g}) in body axes")
+    if tip is not None:
+        out.append(f"  tip body at the free edge's midpoint: mass {tip.mass:g} kg, central moment "
+                   f"{tip.inertia:g} kg m^2")
+    if damping is not None:
+        out.append(f"  Rayleigh damping: c_K = {damping.stiffness_proportional:g} s, "
+                   f"c_M = {damping.mass_proportional:g} 1/s")
+    if scene.kind == "modal":
+        out.append("  effects of the pencil: " + ", ".join(scene.effects))
+    if res.dropped:
+        out.append("  vanishing for this scene (every term zero: not generated, compiled or evaluated): "
+                   + ", ".join(res.dropped))
+    return out
+
+
+def _unit_plate(scene):
+    """A dimensionless modal scene's plate (a = 1, b = 1/sigma, rho h = D = 1)."""
+    from .scene_sections import Plate
+    md = scene.modal
+    return Plate(a=1.0, b=1.0 / md.sigma, h=1.0, rho=1.0, E=12.0 * (1 - md.mu ** 2), mu=md.mu)

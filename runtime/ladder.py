@@ -316,7 +316,8 @@ def _omega_max(scene: Scene, cfg: Config, Omega: float) -> float:
 
         from .linear import linear_model
         body = getattr(scene, "body", scene.plate)
-        lm = linear_model(body, scene.hub, cfg.Nx, cfg.Ny, order="foac" if cfg.order != "zero" else "zero")
+        lm = linear_model(body, scene.hub, cfg.Nx, cfg.Ny, order="foac" if cfg.order != "zero" else "zero",
+                          tip=getattr(scene, "tip", None), damping=getattr(scene, "damping", None))
         ev = sl.eigh(lm.stiffness(Omega), lm.M, eigvals_only=True)
         return float(math.sqrt(max(ev[-1], 0.0)))
     except Exception:                       # diagnostic only

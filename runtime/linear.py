@@ -6,15 +6,22 @@ derived records (``generated/<s>_equations.json``) and the same coefficient
 arrays the time-domain kernels use: the mass block ``Mmn`` terms without
 state vectors give ``M``; the ``Rm`` terms linear in ``q`` give the stiffness,
 split by their power of ``Omega``.  Gyroscopic terms (linear in ``qd``) are
-absent for this plate: the deflection is in the plane of rotation.
+absent: the deflection ``w`` is the only elastic field (the in-plane motion
+is the foreshortening it drags along), and the one Coriolis term of second
+order, ``2 Omega sin(beta) ((R+x) v_c_t - y u_c_t)`` of a set plate, is a time
+derivative at constant spin.
+
+With the extensions (``runtime.extensions``): the tip body adds to ``M`` and
+``K2``; structural damping gives ``C`` (the ``Rm`` terms linear in ``qd``,
+``M qdd + C qd + K q = 0``); a setting angle strictly between 0 and 90 degrees
+gives the constant centrifugal twisting force ``Omega^2 F2`` (``M qdd + K q =
+Omega^2 F2``), which moves the equilibrium but not the linear frequencies.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
-
-from derive.effects import effects_of_order
 
 from . import build as _build
 from .coefs import spin_polynomial
@@ -24,11 +31,14 @@ from .scene import Hub, Plate
 
 @dataclass(frozen=True)
 class LinearModel:
-    """``M qdd + (K0 + Omega^2 K2) q = 0`` (SI units, J x J, symmetric)."""
+    """``M qdd + C qd + (K0 + Omega^2 K2) q = Omega^2 F2`` (SI units, J x J, symmetric;
+    ``C`` and ``F2`` are None without damping or centrifugal twist)."""
 
     M: np.ndarray
     K0: np.ndarray
     K2: np.ndarray
+    C: np.ndarray | None = None
+    F2: np.ndarray | None = None
 
     def stiffness(self, Omega: float) -> np.ndarray:
         return self.K0 + Omega**2 * self.K2
@@ -36,23 +46,41 @@ class LinearModel:
 
 def _matrix(rec: dict, arrays: dict) -> np.ndarray:
     A = arrays[rec["tensor"]]
-    return A if tuple(rec["slots"]) in (("m", "n"), ("m", "q")) else A.T
+    return A if tuple(rec["slots"]) in (("m", "n"), ("m", "q"), ("m", "qd")) else A.T
 
 
-def linear_model(body, hub: Hub, Nx: int, Ny: int, order: str = "foac") -> LinearModel:
-    """Linearized free-vibration matrices of a model order for a plate or beam."""
-    structure = body.structure
+def linear_model(body, hub: Hub, Nx: int, Ny: int, order: str = "foac", tip=None, damping=None,
+                 effects=None, extended: bool | None = None) -> LinearModel:
+    """Linearized free-vibration matrices of a model order (or an effect set) for a
+    plate or beam, with its tip body and damping when given (``runtime.extensions``)."""
+    from .extensions import resolve
+    res = resolve(order, body, hub, tip, damping, effects=effects, extended=extended)
+    structure, values = res.structure, res.values
     data = _build.equations(structure)
-    effects = set(effects_of_order(order))
-    values = dict(body.kernel_parameters(), R=hub.R, J_oh=hub.J_oh)
+    effects = set(res.effects)
     linear = lambda r: r["effect"] in effects and r["tensor"] is not None and \
         sorted(r["slots"]) in (["m", "n"], ["m", "q"])  # noqa: E731
     mass = [r for r in data["records"]["Mmn"] if linear(r)]
     stiff = [r for r in data["records"]["Rm"] if linear(r)]
-    tensors = tuple(sorted({r["tensor"] for r in mass + stiff}))
+    damp = [r for r in data["records"]["Rm"] if r["effect"] in effects and r["tensor"] is not None
+            and sorted(r["slots"]) == ["m", "qd"]]
+    force = [r for r in data["records"]["Rm"] if r["effect"] in effects and r["tensor"] is not None
+             and r["slots"] == ["m"]]
+    if any(data["effects"][r["effect"]].get("energy") != "R" for r in damp):
+        raise AssertionError("a linear term in qd that is not damping (gyroscopic) in the linear model")
+    tensors = tuple(sorted({r["tensor"] for r in mass + stiff + damp + force}))
     arrays = coefficient_arrays(structure, tensors, Nx, Ny)
     J = Nx * Ny
     M, K0, K2 = np.zeros((J, J)), np.zeros((J, J)), np.zeros((J, J))
+    C = np.zeros((J, J)) if damp else None
+    F2 = np.zeros(J) if force else None
+    for r in damp:
+        C += spin_polynomial(r["coef"], values).get(0, 0.0) * _matrix(r, arrays)
+    for r in force:
+        poly = spin_polynomial(r["coef"], values)
+        if set(poly) - {2}:
+            raise AssertionError(f"a constant force that is not centrifugal: {r}")
+        F2 -= poly.get(2, 0.0) * arrays[r["tensor"]]
     for r in mass:
         M += spin_polynomial(r["coef"], values).get(0, 0.0) * _matrix(r, arrays)
     for r in stiff:
@@ -62,7 +90,7 @@ def linear_model(body, hub: Hub, Nx: int, Ny: int, order: str = "foac") -> Linea
         K0 += poly.get(0, 0.0) * _matrix(r, arrays)
         K2 += poly.get(2, 0.0) * _matrix(r, arrays)
     sym = lambda A: (A + A.T) / 2  # noqa: E731  (exact up to rounding)
-    return LinearModel(sym(M), sym(K0), sym(K2))
+    return LinearModel(sym(M), sym(K0), sym(K2), None if C is None else sym(C), F2)
 
 
 def dimensionless_model(Nx: int, Ny: int, sigma: float, delta: float, mu: float,

@@ -80,6 +80,10 @@ class ModalResult:
     timings: dict = field(default_factory=dict)
     #: tracked loci as columns of ``refined`` (G_refined, n)
     tracked_refined: np.ndarray | None = None
+    #: with structural damping: damping ratios and damped frequencies of the sorted
+    #: and of the tracked modes (:class:`runtime.pencil_ext.DampedModes`), else None
+    damped_sorted: object = None
+    damped_tracked: object = None
 
     def __repr__(self) -> str:
         return (f"ModalResult({self.name!r}, {self.problem!r}, {self.gamma.size} spins "
@@ -171,7 +175,24 @@ class ModalResult:
             "chains": [c.to_dict() for c in self.chains],
             "interacting_chains": [c.to_dict() for c in self.interacting],
             "notes": list(self.notes),
+            **self._extension_summary(),
         }
+
+    def _extension_summary(self) -> dict:
+        """Setting angle, tip, damping and the damping ratios at the first and last spin."""
+        p, out = self.problem, {}
+        if getattr(p, "setting_angle", 0.0):
+            out["setting_angle_deg"] = p.setting_angle
+        sc = self.scene
+        for key in ("tip", "damping"):
+            if sc is not None and getattr(sc, key, None) is not None:
+                out[key] = dict(vars(getattr(sc, key)))
+        if self.damped_sorted is not None:
+            z = self.damped_sorted.zeta
+            clean = lambda row: [float(x) if np.isfinite(x) else None for x in row]  # noqa: E731
+            out["damping_ratio_sorted"] = {"gamma": [float(self.gamma[0]), float(self.gamma[-1])],
+                                           "zeta": [clean(z[0]), clean(z[-1])]}
+        return out
 
 
 def modal_sweep(problem: ModalProblem, gamma, n_freq: int = 8, track: str = "mac", *,
@@ -242,10 +263,28 @@ def modal(scene, *, refine: bool = True, detect: bool = True) -> ModalResult:
     if getattr(scene, "kind", None) != "modal" or scene.modal is None:
         raise ValueError(f"scene {getattr(scene, 'name', scene)!r} is not a modal scene")
     md = scene.modal
-    problem = modal_problem(scene.modes.Nx, scene.modes.Ny, md.sigma, md.delta, md.mu)
+    from . import extensions as X
+    extended = X.is_extended(scene.hub, getattr(scene, "tip", None), getattr(scene, "damping", None))
+    if extended:                         # setting angle, tip body, damping: runtime.pencil_ext
+        from .pencil_ext import extended_problem
+        problem = extended_problem(scene)
+    else:
+        problem = modal_problem(scene.modes.Nx, scene.modes.Ny, md.sigma, md.delta, md.mu)
     T_star = scene.plate.T_star if scene.plate is not None else None
-    return modal_sweep(problem, md.gamma, md.n_freq, md.track, Omega=md.Omega, T_star=T_star,
-                       name=scene.name, scene=scene, refine=refine, detect=detect)
+    res = modal_sweep(problem, md.gamma, md.n_freq, md.track, Omega=md.Omega, T_star=T_star,
+                      name=scene.name, scene=scene, refine=refine, detect=detect)
+    if extended and getattr(problem, "Cd", None) is not None:
+        add_damping(res)
+    return res
+
+
+def add_damping(res: ModalResult) -> None:
+    """Damping ratios of the sorted and tracked modes from the quadratic eigenproblem
+    (``runtime.pencil_ext.damping_ratios``), stored on ``res``."""
+    from .pencil_ext import damping_ratios
+    p = res.problem
+    res.damped_sorted = damping_ratios(p, p.Cd, res.gamma, res.Y_sorted)
+    res.damped_tracked = damping_ratios(p, p.Cd, res.gamma, res.Y_tracked)
 
 
 def modal_dimensional(plate, hub, Omega, Nx: int, Ny: int, n_freq: int = 8,

@@ -41,6 +41,10 @@ def loci_csv(result: ModalResult, tracked: bool) -> bytes:
     else:
         header += [f"parity_{i + 1}" for i in range(n)]
         cols += [result.parity_sorted[:, i] for i in range(n)]
+    damped = getattr(result, "damped_tracked" if tracked else "damped_sorted", None)
+    if damped is not None:                  # structural damping: quadratic eigenproblem
+        header += [f"zeta_{i + 1}" for i in range(n)] + [f"omega_d_{i + 1}" for i in range(n)]
+        cols += [damped.zeta[:, i] for i in range(n)] + [damped.omega_d[:, i] for i in range(n)]
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)

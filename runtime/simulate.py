@@ -404,7 +404,8 @@ def stiffness_diagnosis(model: Model, res: Result) -> dict:
     from .linear import linear_model
     import scipy.linalg as sl
 
-    lm = linear_model(model.body, model.hub, model.Nx, model.Ny, order="foac")
+    lm = linear_model(model.body, model.hub, model.Nx, model.Ny, order="foac",
+                      tip=getattr(model, "tip", None), damping=getattr(model, "damping", None))
     Om = float(np.max(np.abs(res.Omega))) if res.Omega.size else 0.0
     omega_max = float(np.sqrt(max(sl.eigh(lm.stiffness(Om), lm.M, eigvals_only=True)[-1], 0.0)))
     h = res.t_stop / res.nstep
