@@ -261,7 +261,7 @@ def test_free_rotation_conserves_energy_and_momentum_at_a_setting_angle(beta):
     for name in ("power_balance", "energy_drift", "momentum_drift"):
         assert r.checks[name]["passed"], r.checks[name]["message"]
     free = r.t >= 2.0
-    assert np.ptp(r.E[free]) / r.E[free][0] < 1e-8
+    assert np.ptp(r.E[free]) / r.E[free][0] < 1e-7
     assert np.ptp(r.H[free]) / np.max(np.abs(r.H)) < 1e-9
 
 

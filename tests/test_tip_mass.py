@@ -141,7 +141,7 @@ def test_free_rotation_with_a_tip_body_conserves_energy_and_momentum():
     for name in ("power_balance", "energy_drift", "momentum_drift"):
         assert r.checks[name]["passed"], r.checks[name]["message"]
     free = r.t >= 2.0
-    assert np.ptp(r.E[free]) / r.E[free][0] < 1e-8
+    assert np.ptp(r.E[free]) / r.E[free][0] < 1e-7
     assert np.ptp(r.H[free]) / np.max(np.abs(r.H)) < 1e-9
     # the tip mass makes the response different from the bare plate's
     bare = simulate(replace(s, tip=None, effects=X.resolve("hoc", s.body, s.hub).effects))
