@@ -287,7 +287,7 @@ def _at_point(f: ModalField, **where) -> ModalField:
 
 
 def plate_ext() -> Structure:
-    """The plate of SPEC section 1 with the extensions of docs/physics_extensions.md.
+    """The plate of docs/physics.md section 1 with the extensions of docs/physics_extensions.md.
 
     * y is measured from the centre line (the plate's own radial axis x, about
       which it is set): ``y = b (zeta - 1/2)``; the lateral foreshortening is

@@ -23,7 +23,7 @@ The reflection symmetry about the centre line survives (the tip is on it;
 damping is proportional to the plate's own mass and stiffness), so symmetric
 and antisymmetric modes are still solved separately.
 
-The pencil is dimensionless as in SPEC section 3 (``T* = sqrt(rho h a^4 / D)``):
+The pencil is dimensionless as in docs/physics.md section 3 (``T* = sqrt(rho h a^4 / D)``):
 the tip's mass and moment enter as ``m_t / (rho h a b)`` and ``I_t / (rho h a^3 b)``,
 the damping as ``c_M T*`` and ``c_K / T*``.
 """

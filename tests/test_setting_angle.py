@@ -43,7 +43,7 @@ SCENES = Path(__file__).resolve().parents[1] / "scenes"
 #: Table 1 of Fang & Zhang 2016, column Ref. [13] (Zhao, Tian & Hu 2011): flapwise
 #: frequencies of the square plate, delta = 0, mu = 0.3.
 REF13 = {1.0: (3.6391, 8.5711, 21.469, 27.194, 31.068), 2.0: (4.1007, 8.7552, 21.877, 27.284, 31.379)}
-#: the same table's chordwise column (the paper's own values, SPEC section 4)
+#: the same table's chordwise column (the paper's own values, docs/physics.md section 4)
 TABLE1 = {1.0: (3.5028, 8.5201, 21.419, 27.213, 31.076), 2.0: (3.5842, 8.5380, 21.767, 27.245, 31.348)}
 
 UNIT = Plate(a=1.0, b=1.0, h=1.0, rho=1.0, E=12.0 * (1 - 0.3 ** 2), mu=0.3)   # T* = 1
