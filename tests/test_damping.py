@@ -116,8 +116,8 @@ def test_free_decay_of_each_mode_matches_the_damping_ratio(mode, Omega):
     assert r.status == "ok" and r.checks["power_balance"]["passed"], r.checks
     eta = r.q @ (lm.M @ phi)
     zeta, tp = _log_decrement_zeta(r.t, eta)
-    assert zeta == pytest.approx(z_qep[0], rel=2e-3), (zeta, z_qep[0])
-    assert np.mean(np.diff(tp)) == pytest.approx(2 * np.pi / (w * np.sqrt(1 - z_qep[0] ** 2)), rel=1e-3)
+    assert zeta == pytest.approx(z_qep[0], rel=1e-5), (zeta, z_qep[0])          # measured: 5e-8
+    assert np.mean(np.diff(tp)) == pytest.approx(2 * np.pi / (w * np.sqrt(1 - z_qep[0] ** 2)), rel=1e-5)
 
 
 def test_torque_pulse_with_damping_loses_energy_and_keeps_momentum():
