@@ -272,3 +272,32 @@ def test_modal_scene_at_90_degrees():
     for k, g in enumerate((0.0, 1.0, 2.0)):
         assert res.omega_sorted[k] == pytest.approx(full.solve(g, 5).omega, rel=1e-13)
     assert res.omega_sorted[0] == pytest.approx(modal_problem(5, 7).solve(0.0, 5).omega, rel=1e-12)
+
+
+def test_beam_spin_up_at_a_setting_angle_follows_its_quasi_static_lag():
+    """Kane's beam spin-up (foac, docs/beam.md) with the beam set at 60 degrees: the
+    in-plane component of the deflection is what the hub's angular acceleration
+    drives, so the load is cos(beta) times the chordwise one and the softening
+    cos^2(beta) times; the tip follows the quasi-static equilibrium of the
+    independent finite-element model with those factors (within 3 % at the peak,
+    as at beta = 0 in test_beam.py); less than cos(beta) times the chordwise lag,
+    which the larger chordwise softening amplifies (measured 0.41)."""
+    from test_beam import KANE, hermite_fe, kane_speed
+    beta = 60.0
+    cb = X.setting_axis(beta)[0]
+    s = load_scene(SCENES / "beam_kane_foac.toml")
+    s = replace(s, hub=Hub(setting_angle=beta))
+    s = replace(s, effects=X.resolve("foac", s.body, s.hub).effects)
+    r = simulate(s)
+    assert r.status == "ok" and all(c["passed"] for c in r.checks.values()), r.warnings
+    K, M, G, F = hermite_fe(KANE["L"], 1.2, 1.4e4, 0.0, ne=40)
+    W, T = KANE["Omega_s"], KANE["T"]
+    t_qs = np.linspace(0.0, T, 301)
+    qs = []
+    for tk in t_qs:
+        alpha = W / T * (1 - np.cos(2 * np.pi * tk / T))
+        qs.append(np.linalg.solve(K + kane_speed(tk) ** 2 * (G - cb ** 2 * M), cb * alpha * F)[-2])
+    qs = np.array(qs)
+    assert r.peak_tip[0] == pytest.approx(np.max(qs), rel=0.03)
+    chord = simulate(load_scene(SCENES / "beam_kane_foac.toml"))
+    assert 0.35 < r.peak_tip[0] / chord.peak_tip[0] < cb
