@@ -76,11 +76,19 @@ def beam_scene_for(plate_scene: Scene, beam: Beam | None = None, name: str | Non
     beam = beam or equivalent_beam(plate_scene.plate)
     nx = plate_scene.modes.Nx
     name = name or f"{plate_scene.name}_beam"
-    have = body_effects("beam")
+    from .extensions import structure_of
+    structure = structure_of(beam, plate_scene.hub, plate_scene.tip, plate_scene.damping)
+    have = body_effects("beam") if structure == "beam" else \
+        tuple(_build_equations(structure)["effects"])   # setting angle, tip body, damping
     return replace(plate_scene, name=name, plate=None, beam=beam, modes=Modes(Nx=nx, Ny=1),
                    effects=tuple(e for e in plate_scene.effects if e in have),
                    motion=replace(m, q0=(0.0,) * nx, qd0=(0.0,) * nx),
                    output=replace(plate_scene.output, dir=plate_scene.output.dir.parent / name))
+
+
+def _build_equations(structure: str) -> dict:
+    from .build import equations
+    return equations(structure)
 
 
 @dataclass

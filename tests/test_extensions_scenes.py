@@ -167,3 +167,15 @@ def test_vanishing_is_exact_at_multiples_of_90_degrees():
     p = Plate(1.0, 0.5, 0.0025, 3000.0, 70e9, 0.3)
     r = X.resolve("hoc", p, Hub(setting_angle=89.9))
     assert r.dropped == ()                                     # nothing vanishes near 90
+
+
+def test_the_beam_standing_for_a_plate_keeps_its_tip_and_damping():
+    """Plate versus beam (docs/beam.md) with the extensions: the beam scene carries the
+    plate scene's tip body and damping effects (the width's effects have no beam
+    counterpart)."""
+    from runtime.compare import beam_scene_for
+    s = load_scene(SCENES / "torque5_tip_damped_hoc.toml")
+    b = beam_scene_for(s)
+    assert b.tip == s.tip and b.damping == s.damping
+    assert set(b.effects) == set(s.effects) - {"foreshortening_inertia_y"}
+    assert X.structure_of(b.body, b.hub, b.tip, b.damping) == "beam_ext"
