@@ -9,6 +9,8 @@ Library entry points::
     report = runtime.cost(scene)                # what accuracy costs in time
     study = runtime.sweep("scenes/sweep_validity_map.toml")   # a parameter study, on Dask
     model = runtime.build_model(runtime.Plate(...), runtime.Hub(), Nx=3, Ny=4, order="hoc")
+    model = runtime.build_model(runtime.Plate(...), runtime.Hub(setting_angle=90.0), Nx=3, Ny=4,
+                                tip=runtime.Tip(mass=0.2), damping=runtime.Damping(1e-3, 0.05))
 """
 from __future__ import annotations
 
@@ -21,7 +23,7 @@ limit_blas_threads()
 from ._version import __version__  # noqa: E402
 from .errors import KernelBuildError, SceneError, SimulationError  # noqa: E402
 from .model import Model, build_model, coefficient_arrays, tip_shape  # noqa: E402
-from .scene import Beam, Hub, Plate, Scene, load_scene, scene_from_dict  # noqa: E402
+from .scene import Beam, Damping, Hub, Plate, Scene, Tip, load_scene, scene_from_dict  # noqa: E402
 from .simulate import Result, simulate  # noqa: E402
 
 
@@ -41,6 +43,6 @@ from . import cost, modal, sweep  # noqa: E402
 for _module in (cost, modal, sweep):
     _module.__class__ = _CallableModule
 
-__all__ = ["__version__", "Beam", "Hub", "KernelBuildError", "Model", "Plate", "Result", "Scene", "SceneError",
+__all__ = ["__version__", "Beam", "Damping", "Hub", "KernelBuildError", "Model", "Plate", "Result", "Scene", "SceneError",
            "SimulationError", "build_model", "coefficient_arrays", "cost", "load_scene", "modal",
-           "scene_from_dict", "simulate", "sweep", "tip_shape"]
+           "scene_from_dict", "simulate", "sweep", "Tip", "tip_shape"]
