@@ -170,9 +170,9 @@ def effect_of_signature(signature: tuple[str, ...], energy: str | None = None) -
 
 
 def lowest_order_containing(effects) -> str:
-    """Lowest model order whose effect set contains all of ``effects``."""
+    """Lowest model order whose effect set (with every extension family) contains all of ``effects``."""
     for order in ORDERS:
-        if set(effects) <= set(effects_of_order(order)):
+        if set(effects) <= set(effects_of_order(order, FAMILIES)):
             return order
     unknown = sorted(set(effects) - set(EFFECTS))
     raise ValueError(f"unknown effects {unknown}")
