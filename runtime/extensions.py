@@ -5,7 +5,7 @@ a :class:`~runtime.scene_sections.Tip` or a nonzero
 :class:`~runtime.scene_sections.Damping` is computed with the extended
 structure of its body (``plate_ext`` / ``beam_ext``, ``derive/field.py``); every
 other scene keeps the paper's structure and its kernels, unchanged.  The
-physics and the conventions are in ``docs/physics_extensions.md``.
+physics and the conventions are in ``docs/physics.md` section 7`.
 
 What an extended model evaluates is decided here, once, for every caller
 (scene reader, model builder, modal analysis, cost ladder, ``explain``):
@@ -148,7 +148,7 @@ def explain_lines(scene) -> list[str]:
     body = scene.body if scene.body is not None else _unit_plate(scene)
     res = resolve(scene.order, body, scene.hub, tip, damping, effects=None)
     v = res.values
-    out = [f"extensions: {', '.join(res.families)} (structure {res.structure}, docs/physics_extensions.md)"]
+    out = [f"extensions: {', '.join(res.families)} (structure {res.structure}, docs/physics.md section 7)"]
     if "setting_angle" in res.families or v.get("cb", 1.0) != 1.0:
         out.append(f"  setting angle beta = {scene.hub.setting_angle:g} deg: spin axis (0, cos beta, sin beta) = "
                    f"(0, {v['cb']:.6g}, {v['sb']:.6g}) in body axes")

@@ -43,7 +43,7 @@ Format (defaults in parentheses)::
     [modal]      sigma, mu | [plate];  delta | [hub] R;  gamma | gamma_range | Omega;
                  n_freq (8), track = "mac" | "sorted" ("mac")
 
-Extensions (runtime.scene_extensions, docs/physics_extensions.md)::
+Extensions (runtime.scene_extensions, docs/physics.md section 7)::
 
     [hub]        setting_angle [deg] (0.0): angle beta of the body about its radial axis
     [tip]        mass [kg] (required, > 0), inertia [kg m^2] (0.0): rigid tip body

@@ -1,5 +1,5 @@
 """Scene sections of the extensions: ``[hub] setting_angle``, ``[tip]``, ``[damping]``,
-and the effect set of a scene that asks for them (docs/physics_extensions.md).
+and the effect set of a scene that asks for them (docs/physics.md section 7).
 
 Format (defaults in parentheses)::
 

@@ -208,7 +208,7 @@ class Hub:
     """Rigid hub: radius R [m] (>= 0) and moment of inertia J_oh [kg m^2] (>= 0);
     setting_angle [deg]: the angle beta of the body about its own radial axis x
     (the spin axis is (0, cos beta, sin beta) in body axes; 0 is the paper's
-    arrangement, 90 puts a plate in the plane of rotation; docs/physics_extensions.md)."""
+    arrangement, 90 puts a plate in the plane of rotation; docs/physics.md section 7)."""
 
     R: float = 0.0
     J_oh: float = 0.0
