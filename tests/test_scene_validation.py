@@ -451,7 +451,7 @@ def test_loading_creates_no_directory(tmp_path):
 # ---------------------------------------------------------------------------
 
 
-SHIPPED = sorted(SCENE_DIR.glob("*.toml"))
+SHIPPED = sorted(p for p in SCENE_DIR.glob("*.toml") if not p.stem.startswith("sweep_"))   # sweeps: test_sweep.py
 
 
 def test_the_paper_scenes_are_shipped():

@@ -295,3 +295,14 @@ def test_a_modal_sweep_over_the_hub_ratio_gives_a_veering_map(tmp_path, client):
         for e in alone.events:
             assert f"{e.modes[0]}-{e.modes[1]} {e.kind}" in row["event_list"]
     assert res.rows[1]["events"] >= 3                 # delta = 2: the paper's Fig. 6 events
+
+
+@pytest.mark.parametrize("name", ["sweep_validity_map", "sweep_campbell", "sweep_kane_divergence"])
+def test_shipped_sweeps_load_and_round_trip(name, tmp_path):
+    from runtime.sweep_scene import sweep_from_dict
+    sw = load_sweep(ROOT / "scenes" / f"{name}.toml")
+    assert sw.name == name and len(sw.points) > 10
+    (tmp_path / "s.toml").write_text(sw.to_toml())
+    again = load_sweep(tmp_path / "s.toml")                    # self-contained: the base is inline
+    assert again == sw and [p.id for p in again.points] == [p.id for p in sw.points]
+    assert sweep_from_dict(sw.to_dict()) == sw
