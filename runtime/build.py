@@ -106,7 +106,7 @@ def variant_metadata(structure: str, effects: tuple[str, ...]) -> dict:
 
 def _glue(structure: str, prefix: str, motion: str) -> str:
     """Binds the variant's kernel functions to the generic system context."""
-    lines = [f'#include "{prefix}.h"', '#include "ode.h"', '#include "system.h"']
+    lines = [f'#include "{prefix}.h"', '#include "ode.h"', '#include "system.h"', '#include "work.h"']
     if motion == "free":
         lines.append(f"static void free_mf(const void *s, const double *q, const double *qd, double Omega, "
                      f"double tau, double *M, double *Q) {{ {prefix}_free_mass_forces((const {structure}_model *)s, "
@@ -116,6 +116,7 @@ def _glue(structure: str, prefix: str, motion: str) -> str:
                      f"q, qd, Omega, Omegadot, qdd, Jq, Jv); }}")
         lines.append("void system_bind(system_ctx *c) { c->free_mf = free_mf; c->prescribed_mf = 0; "
                      "c->jacobian = jac; c->prescribed = 0; }")
+        lines.append("void work_bind(work_ctx *w) { w->hub_momentum = 0; w->damping = 0; }")
     else:
         lines.append(f"static void prescribed_mf(const void *s, const double *q, const double *qd, double Omega, "
                      f"double Omegadot, double *M, double *Q) {{ {prefix}_prescribed_mass_forces((const {structure}_model *)s, "
@@ -125,6 +126,10 @@ def _glue(structure: str, prefix: str, motion: str) -> str:
                      f"q, qd, Omega, Omegadot, qdd, Jq, Jv); }}")
         lines.append("void system_bind(system_ctx *c) { c->prescribed_mf = prescribed_mf; c->free_mf = 0; "
                      "c->jacobian = jac; c->prescribed = 1; }")
+        # the hub momentum for the work quadrature (csrc/work.h)
+        lines.append(f"static double hub_momentum(const void *s, const double *q, const double *qd, double Omega) "
+                     f"{{ return {prefix}_hub_momentum((const {structure}_model *)s, q, qd, Omega); }}")
+        lines.append("void work_bind(work_ctx *w) { w->hub_momentum = hub_momentum; w->damping = 0; }")
     return "\n".join(lines) + "\n"
 
 
@@ -138,14 +143,15 @@ def build(structure: str, effects: tuple[str, ...], motion: str):
     if motion not in MOTIONS:
         raise ValueError(f"motion must be one of {MOTIONS}, not {motion!r}")
     prefix, files = _variant_sources(structure, tuple(effects))
-    for name in ("ode.h", "ode.c", "linalg.h", "linalg.c", "system.h", "system.c"):
+    for name in ("ode.h", "ode.c", "linalg.h", "linalg.c", "system.h", "system.c", "work.h", "work.c"):
         files[name] = (csrc_dir() / name).read_text()
     data = equations(structure)
     from derive import codegen
 
     cdef = "\n".join([codegen.render_cdef(data, [prefix], (motion,)),
                       _cdef_of_header(files["ode.h"]), _cdef_of_header(files["system.h"]),
-                      "void system_bind(system_ctx *c);"])
+                      _cdef_of_header(files["work.h"]),
+                      "void system_bind(system_ctx *c);", "void work_bind(work_ctx *w);"])
     defines = ["-DWITHOUT_PRESCRIBED" if motion == "free" else "-DWITHOUT_FREE_HUB"]
     glue = _glue(structure, prefix, motion)
     modname = f"{MODULE_PREFIX}{prefix}_{motion}_{_digest(cdef, glue, defines, files)}"

@@ -106,7 +106,17 @@ class _System:
         c.max_tip = DIVERGENCE_LENGTHS * scene.body.length
         c.fail_pivot = -1
         self.ctx = c
+        # the work of the hub torque and the energy damping takes out, integrated
+        # with the motion (csrc/work.h): the state is [y, V, D]
+        w = ffi.new("work_ctx *")
+        lib.work_bind(w)
+        w.system = c
+        C = model.damping_matrix() if hasattr(model, "damping_matrix") else None
+        self._C = np.ascontiguousarray(C, dtype=float) if C is not None and np.any(C) else None
+        w.damping = ffi.cast("const double *", self._C.ctypes.data) if self._C is not None else ffi.NULL
+        self.wctx = w
         self._dydt = np.zeros(self.n)
+        self._dwdt = np.zeros(self.n + 2)
         if not self.prescribed:
             M = model.mass_matrix(self.initial_state()[1:J + 1])
             self._hub0 = M[0, 0] - M[0, 1:] @ np.linalg.solve(M[1:, 1:], M[1:, 0])
@@ -125,6 +135,41 @@ class _System:
         code = self.lib.system_rhs(self.ctx, float(t), self.ffi.cast("const double *", y.ctypes.data),
                                    self.ffi.cast("double *", self._dydt.ctypes.data))
         return code, self._dydt.copy()
+
+    def rhs_with_work(self, t: float, y: np.ndarray) -> tuple[int, np.ndarray]:
+        """``f(t, [y, V, D]) = [f(t, y), V', D']``: the state and the quadratures of
+        ``csrc/work.h``: ``V' = tau Omega`` for a free hub, ``H Omegadot`` under a
+        prescribed Omega(t) (:meth:`work` turns V into the work), and the
+        dissipation ``D' = qd^T C qd`` of structural damping (0 without it)."""
+        y = np.ascontiguousarray(y, dtype=float)
+        code = self.lib.work_rhs(self.wctx, float(t), self.ffi.cast("const double *", y.ctypes.data),
+                                 self.ffi.cast("double *", self._dwdt.ctypes.data))
+        return code, self._dwdt.copy()
+
+    def jacobian_with_work(self, t: float, y: np.ndarray) -> tuple[int, np.ndarray]:
+        """Jacobian of :meth:`rhs_with_work`: the system's, and for a free hub the
+        exact work row ``d(tau Omega)/dOmega = tau``; under a prescribed Omega(t) the
+        work row is left 0 (V feeds back into nothing, so the Newton iterations of the
+        implicit methods still converge; only V's own iterate lags one iteration)."""
+        code, jac = self.jacobian(t, y[:self.n])
+        full = np.zeros((self.n + 2, self.n + 2))
+        full[:self.n, :self.n] = jac
+        if not self.prescribed:
+            value = self.drive(np.array([float(t)]))[0][0]
+            full[self.n, self.J + 1] = value
+        if self._C is not None:                         # d(qd^T C qd)/dqd
+            v0 = self.n // 2
+            full[self.n + 1, v0 + (0 if self.prescribed else 1):self.n] = \
+                (self._C + self._C.T) @ y[v0 + (0 if self.prescribed else 1):self.n]
+        return code, full
+
+    def work(self, V: np.ndarray, Omega: np.ndarray, H: np.ndarray) -> np.ndarray:
+        """The work ``W(t) = int_0^t tau Omega dt`` [J] from the quadrature V: ``V``
+        itself for a free hub; ``Omega H - Omega(0) H(0) - V`` under a prescribed
+        Omega(t) (``tau = dH/dt``, integrated by parts; ``csrc/work.h``)."""
+        if not self.prescribed or V.size == 0:
+            return np.array(V, dtype=float)
+        return Omega * H - Omega[0] * H[0] - V
 
     def jacobian(self, t: float, y: np.ndarray) -> tuple[int, np.ndarray]:
         """Analytic Jacobian df/dy (n x n) from the derived residual Jacobian."""
@@ -199,10 +244,11 @@ def _interrupt_message(stop: StopFlag, t: float) -> str:
 
 
 def _integrate_c(system: _System, t_out: np.ndarray, integ, progress: bool, stop: StopFlag):
-    """C integration in exactly resumed pauses. Returns (t, Y, status, message, nfev, nstep)."""
+    """C integration in exactly resumed pauses. Returns (t, Y, status, message, nfev, nstep);
+    the last two columns of ``Y`` are the quadratures V and D (``csrc/work.h``)."""
     ffi, lib = system.ffi, system.lib
-    n = system.n
-    y = system.initial_state()
+    n = system.n + 2                         # the motion, the work quadrature V and the dissipation D
+    y = np.concatenate([system.initial_state(), [0.0, 0.0]])
     Y = np.empty((t_out.size, n))
     Y[0] = y
     fsal = np.zeros(n)
@@ -225,7 +271,7 @@ def _integrate_c(system: _System, t_out: np.ndarray, integ, progress: bool, stop
                 status, message = system.ending(_MAX_STEPS, 0, t)
                 break
             opt.max_steps = left
-            rows = lib.system_integrate(system.ctx, t, yp, t_out.size - k,
+            rows = lib.work_integrate(system.wctx, t, yp, t_out.size - k,
                                         ffi.cast("const double *", t_out[k:].ctypes.data),
                                         ffi.cast("double *", Y[k:].ctypes.data), opt, st)
             k += max(int(rows), 0)
@@ -254,7 +300,9 @@ def _integrate_scipy(system: _System, t_out, integ, progress: bool, stop: StopFl
     ``solve_ivp``, so that a right-hand-side failure, a budget or a stop signal
     keeps every output sample reached so far (and the last accepted state).
     Output samples come from each step's dense output, as with ``solve_ivp(t_eval=)``.
-    Returns (t, Y, status, message, nfev, nstep)."""
+    The quadratures (work V, dissipation D) are more states, as in the C path
+    (SciPy's error norm cannot leave them out, so here they steer the steps too).
+    Returns (t, Y, status, message, nfev, nstep); the last two columns of ``Y`` are V and D."""
     import scipy.integrate
 
     nfev = [0]
@@ -265,20 +313,20 @@ def _integrate_scipy(system: _System, t_out, integ, progress: bool, stop: StopFl
 
     def f(t, y):
         nfev[0] += 1
-        code, d = system.rhs(t, y)
+        code, d = system.rhs_with_work(t, y)
         if code:
             failure.update(t=t, code=code)
             raise _Stop
         return d
 
     def jac(t, y):
-        code, J = system.jacobian(t, y)
+        code, J = system.jacobian_with_work(t, y)
         if code:
             failure.update(t=t, code=code)
             raise _Stop
         return J
 
-    y0 = system.initial_state()
+    y0 = np.concatenate([system.initial_state(), [0.0, 0.0]])    # the motion, V and D
     implicit = {"jac": jac} if integ.method in ("radau", "bdf") else {}
     ts, Ys = [float(t_out[0])], [y0]
     last = None                      # last accepted (t, y) beyond the last output sample
@@ -361,8 +409,8 @@ def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None
     with stop_requests(stop) as stop:
         t, Y, status, message, nfev, nstep = run(system, t_out, integ, progress, stop)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        res, complete = _observables(system, t, Y, stop)
-    _add_dissipation(res, model)
+        res, complete = _observables(system, t, Y[:, :-2], Y[:, -2], stop)
+    _add_dissipation(res, model, Y[:res.t.size, -1])
     if not complete and status == "ok":
         status, message = "interrupted", (f"interrupted by {stop.name} while computing the energies; "
                                           f"kept t <= {res.t[-1]:.6g} s" if res.t.size else
@@ -418,8 +466,10 @@ def stiffness_diagnosis(model: Model, res: Result) -> dict:
             if limited else f"explicit steps resolve the highest mode (h*omega = {ratio:.2g})"}
 
 
-def _observables(system: _System, t: np.ndarray, Y: np.ndarray, stop: StopFlag) -> tuple[Result, bool]:
-    """Energies, momentum, torque and tip deflection at the samples; stops early
+def _observables(system: _System, t: np.ndarray, Y: np.ndarray, V: np.ndarray,
+                 stop: StopFlag) -> tuple[Result, bool]:
+    """Energies, momentum, torque, work and tip deflection at the samples (``V``: the
+    work quadrature the integrator carried along, :meth:`_System.work`); stops early
     (returning ``complete = False`` and the samples done) when a stop signal arrives
     while they are computed (one that stopped the integration does not cut them short)."""
     model, scene = system.model, system.scene
@@ -443,27 +493,22 @@ def _observables(system: _System, t: np.ndarray, Y: np.ndarray, stop: StopFlag) 
         H[k] = model.hub_momentum(q[k], qd[k], Omega[k])
     s = slice(0, done)
     power = tau[s] * Omega[s]
-    work = _cumulative_integral(t[s], power)
     res = Result(scene, "ok", "", t[s], theta[s], Omega[s], q[s], qd[s], tip=q[s] @ model.tip_shape(),
-                 T=T[s], U=U[s], E=T[s] + U[s], H=H[s], tau=tau[s], power=power, work=work)
+                 T=T[s], U=U[s], E=T[s] + U[s], H=H[s], tau=tau[s], power=power,
+                 work=system.work(V[s], Omega[s], H[s]))
     return res, done == n
 
 
-def _cumulative_integral(t: np.ndarray, f: np.ndarray) -> np.ndarray:
-    if t.size < 3:
-        return np.concatenate([[0.0], np.cumsum(np.diff(t) * (f[1:] + f[:-1]) / 2)]) if t.size else t
-    from scipy.integrate import cumulative_simpson
-    return cumulative_simpson(f, x=t, initial=0.0)
-
-
-def _add_dissipation(res: Result, model: Model) -> None:
-    """Structural damping: the power ``2 R(qd)`` the Rayleigh function takes out of
-    ``T + U`` and its integral (``Result.dissipation``, ``Result.dissipated``)."""
+def _add_dissipation(res: Result, model: Model, D: np.ndarray) -> None:
+    """Structural damping: the power ``2 R(qd) = qd^T C qd`` the Rayleigh function
+    takes out of ``T + U`` at the samples (``Result.dissipation``) and its
+    integral as the integrator carried it along (``Result.dissipated``,
+    ``csrc/work.h``); nothing without damping."""
     C = model.damping_matrix() if hasattr(model, "damping_matrix") else None
     if C is None or not np.any(C):
         return
     res.dissipation = np.einsum("ki,ij,kj->k", res.qd, C, res.qd)
-    res.dissipated = _cumulative_integral(res.t, res.dissipation)
+    res.dissipated = np.array(D, dtype=float)
 
 
 def _dissipated(res: Result) -> np.ndarray:
@@ -483,27 +528,27 @@ def _energy_decay_check(E: np.ndarray, free_from: float, bound: float) -> dict:
 def physics_checks(res: Result, free_from: float | None, rtol: float) -> dict:
     """Energy, momentum and power-balance checks of a computed trajectory.
 
-    * power balance (always): ``E(t) - E(0) = int_0^t (tau Omega - 2 R) dt`` (the
-      integrals by Simpson's rule on the output grid; ``R`` the Rayleigh
-      dissipation of structural damping, 0 without it), residual relative to
-      ``max |E - E(0)|`` (or to ``max E`` when nothing changes);
+    * power balance (always): ``E(t) - E(0) = W(t) - D(t)``, ``W = int_0^t tau
+      Omega dt`` the work of the hub torque and ``D = int_0^t 2 R dt`` the
+      energy structural damping took out (0 without it), both as the
+      integrator carried them along (``res.work``, ``res.dissipated``: more
+      states, integrated by the same steps as the motion, so the residual does
+      not depend on the output grid); the largest residual over the samples
+      relative to ``max(max |E|, max |W|, max |D|)``, a scale that does not
+      vanish when no work is done (free rotation: the check is then the
+      energy drift over the whole run);
     * while the hub turns freely (``t >= free_from``): relative drift of
       ``T + U`` (with damping: that ``T + U`` never increases) and of the hub
       angular momentum ``dT/dOmega``.
 
-    A check fails when its residual exceeds ``CHECK_FACTOR * rtol`` (and 1e-6
-    for the quadrature-limited power balance).
+    A check fails when its residual exceeds ``CHECK_FACTOR * rtol``.
     """
     checks = {}
     if res.t.size < 2:
         return checks
-    scale = max(np.max(np.abs(res.E - res.E[0])), 1e-300)
-    lost = _dissipated(res)
-    resid = np.max(np.abs(res.E - res.E[0] - res.work + lost)) / max(scale, 1e-12 * np.max(np.abs(res.E)))
-    bound = max(CHECK_FACTOR * rtol, 1e-6)
     damped = getattr(res, "dissipated", None) is not None
-    checks["power_balance"] = _check("power balance d(T+U)/dt = tau Omega" + (" - 2 R" if damped else ""),
-                                     resid, bound)
+    checks["power_balance"] = power_balance_check(res.t, res.E, res.work, rtol,
+                                                  res.dissipated if damped else None)
     if free_from is not None and res.t[-1] > free_from:
         sel = res.t >= free_from - 1e-12
         E, H = res.E[sel], res.H[sel]
@@ -517,6 +562,20 @@ def physics_checks(res: Result, free_from: float | None, rtol: float) -> dict:
         checks["momentum_drift"] = _check(f"angular momentum drift while the hub turns freely (t >= {free_from:g} s)",
                                           _relative(np.max(np.abs(H - H[0])), np.max(np.abs(res.H))), bound)
     return checks
+
+
+def power_balance_check(t: np.ndarray, E: np.ndarray, work: np.ndarray, rtol: float,
+                        dissipated: np.ndarray | None = None) -> dict:
+    """``E(t) - E(0) = W(t) - D(t)`` at the samples (``D``: energy taken out by
+    damping, None: none): the largest residual relative to ``max(max |E|, max |W|,
+    max |D|)``, judged against ``CHECK_FACTOR * rtol``."""
+    D = np.zeros_like(E) if dissipated is None else np.asarray(dissipated)
+    resid = np.max(np.abs(E - E[0] - work + D))
+    scale = max(float(np.max(np.abs(E))), float(np.max(np.abs(work))), float(np.max(np.abs(D))))
+    what = "power balance E(t) - E(0) = int tau Omega dt" + (" - int 2 R dt" if dissipated is not None else "")
+    c = _check(what, _relative(resid, scale), CHECK_FACTOR * rtol)
+    c["scale"] = scale
+    return c
 
 
 def _relative(change: float, scale: float) -> float:

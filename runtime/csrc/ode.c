@@ -468,20 +468,21 @@ static void dense_eval(int n, int n_dense, double theta, const double *y,
  *   explicit Euler step to estimate ||y''||,
  *   h1 = (0.01 / max(||f0||, ||y''||))^(1/iord),  h = min(100 h0, h1, hmax).
  * If the Euler trial point cannot be evaluated, h0 is cut by 10 (a few
- * times).  Returns a negative value if the rhs asked to stop at once. */
-static double initial_step(const rk_method *m, rhs_caller *rc, double t0,
+ * times).  The norms run over the ne components that steer the step
+ * (opt->n_err).  Returns a negative value if the rhs asked to stop at once. */
+static double initial_step(const rk_method *m, rhs_caller *rc, int ne, double t0,
                            const double *y0, const double *f0, double hmax,
                            double rtol, double atol, double *y1, double *f1)
 {
     const int n = rc->n;
     double d0 = 0.0, d1 = 0.0;
-    for (int i = 0; i < n; i++) {
+    for (int i = 0; i < ne; i++) {
         const double sk = err_scale(atol, rtol, y0[i], 0.0);
         d0 += (y0[i] / sk) * (y0[i] / sk);
         d1 += (f0[i] / sk) * (f0[i] / sk);
     }
-    d0 = sqrt(d0 / n);
-    d1 = sqrt(d1 / n);
+    d0 = sqrt(d0 / ne);
+    d1 = sqrt(d1 / ne);
     double h = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
     h = fmin(h, hmax);
 
@@ -500,11 +501,11 @@ static double initial_step(const rk_method *m, rhs_caller *rc, double t0,
         return h;   /* let the step size control deal with it */
 
     double d2 = 0.0;
-    for (int i = 0; i < n; i++) {
+    for (int i = 0; i < ne; i++) {
         const double e = (f1[i] - f0[i]) / err_scale(atol, rtol, y0[i], 0.0);
         d2 += e * e;
     }
-    d2 = sqrt(d2 / n) / h;
+    d2 = sqrt(d2 / ne) / h;
 
     const double der12 = fmax(d1, d2);
     const double h1 = (der12 <= 1e-15) ? fmax(1e-6, h * 1e-3)
@@ -606,6 +607,8 @@ long ode_integrate(ode_rhs f, ode_check check, void *ctx, int n, double t0,
         rcont[q] = ynew + (size_t)q * nn;
 
     rhs_caller rc = { f, ctx, n, stats, 0 };
+    /* components that steer the step size (the rest are quadratures) */
+    const int ne = (opt->n_err > 0 && opt->n_err < n) ? opt->n_err : n;
     enum { FAIL_NONE, FAIL_ERROR, FAIL_RHS, FAIL_NONFINITE } fail = FAIL_NONE;
     double t = t0;
     double h = resume ? h_resume : opt->h0;
@@ -626,7 +629,7 @@ long ode_integrate(ode_rhs f, ode_check check, void *ctx, int n, double t0,
     }
 
     if (h <= 0.0) {
-        h = initial_step(m, &rc, t, y, k[0], fmin(hmax, t_end - t0), rtol,
+        h = initial_step(m, &rc, ne, t, y, k[0], fmin(hmax, t_end - t0), rtol,
                          atol, ytmp, k[1]);
         if (h < 0.0) {
             stats->status = ODE_RHS_FAILED;
@@ -683,8 +686,8 @@ long ode_integrate(ode_rhs f, ode_check check, void *ctx, int n, double t0,
             r = call_rhs(&rc, t_new, ynew, k[m->s]);
         if (r == EV_OK) {
             err = (m == &method_dop853)
-                      ? error_dop853(n, h, y, ynew, k, rtol, atol)
-                      : error_dopri5(n, h, y, ynew, k, rtol, atol);
+                      ? error_dop853(ne, h, y, ynew, k, rtol, atol)
+                      : error_dopri5(ne, h, y, ynew, k, rtol, atol);
             if (!(err <= DBL_MAX))
                 err = INFINITY;   /* overflow in the estimate: reject */
         }

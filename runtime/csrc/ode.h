@@ -71,6 +71,11 @@ typedef struct {
                           /* is bit for bit the run in one call              */
     double *fsal;         /* NULL or n doubles: f(t, y) at the time reached  */
                           /* is written here on return, read on resume       */
+    int n_err;            /* 0 < n_err < n: only y[0..n_err-1] enter the     */
+                          /* error norm and the starting step; the rest are  */
+                          /* quadratures (integrals of functions of the      */
+                          /* state) that are integrated by the same steps    */
+                          /* but do not steer them (0: every component)      */
 } ode_options;
 
 typedef struct {
