@@ -192,10 +192,22 @@ def cmd_run(args) -> int:
         print(f"  {c['message']}")
     for d in res.diagnostics.values():
         print(f"  note: {d['message']}")
+    measured = _measured_costs(scene, res)
+    if measured:
+        print(f"  note: {measured}")
     print(f"  wrote {len(files)} files to {out}")
     if flag.count > during_run:
         _say_interrupted(flag, "while writing the results (the set was completed first)")
     return exit_status(flag.signum) if flag else 0
+
+
+def _measured_costs(scene, res) -> str | None:
+    """What an earlier cost ladder of this scene (its default folder) measured about
+    explicit against implicit methods, when the run's steps were stability-limited."""
+    if not res.diagnostics.get("stiffness", {}).get("stability_limited"):
+        return None
+    from .cost_report import measured_method_costs
+    return measured_method_costs(scene, Path(f"{scene.output.dir}_cost") / "cost.json")
 
 
 def cmd_explain(args) -> int:

@@ -369,7 +369,10 @@ def cli_cost(args, scene: Scene, out: Path) -> int:
     files = report.write(out)
     m = report.machine
     print(f"{scene.name}: cost ladder ({len(report.ladder_runs)} configurations, {report.elapsed:.0f} s) on "
-          f"{m['cpu']}, {m['cores']} cores; wall = median integration time of up to {report.repeats} runs")
+          f"{m['cpu']}, {m['cores']} cores; wall = median integration time of up to {report.repeats} runs; "
+          f"median CPU share {report.cpu_share:.2f}")
+    if report.timing_warning:
+        print(report.timing_warning, file=sys.stderr)
     print(report.table())
     print()
     if report.advice is not None:

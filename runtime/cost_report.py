@@ -18,7 +18,12 @@ from .threads import usable_cores
 
 from .ladder import _ROLES, ALL_METHODS, CSV_COLUMNS, OUTPUTS, Config, Ladder, Run, _simulate, configure, errors
 
-__all__ = ["Advice", "Scaling", "CostReport", "machine_info"]
+__all__ = ["Advice", "Scaling", "CostReport", "machine_info", "measured_method_costs", "MIN_CPU_SHARE"]
+
+#: Below this median CPU share (CPU time / wall time of the runs) the cores were
+#: busy with other work while the ladder was timed: its wall times are then not
+#: comparable between configurations, and the advice states no speed-ups.
+MIN_CPU_SHARE = 0.8
 
 
 @dataclass
@@ -34,6 +39,22 @@ class Advice:
     verified: bool | None = None
     message: str = ""
     clock: str = "wall"
+    #: median CPU share of the ladder's runs (nan: not measured)
+    cpu_share: float = float("nan")
+
+    @property
+    def timing_reliable(self) -> bool:
+        """False when the ladder ran with a median CPU share below ``MIN_CPU_SHARE``."""
+        return not (math.isfinite(self.cpu_share) and self.cpu_share < MIN_CPU_SHARE)
+
+    @property
+    def withheld(self) -> str:
+        """Why no speed-up is stated ('' when it is)."""
+        if self.timing_reliable:
+            return ""
+        return (f"speed-up not stated: the ladder ran with a median CPU share of {self.cpu_share:.2f} "
+                f"(< {MIN_CPU_SHARE:g}: other work shared the cores), so its times are not comparable; "
+                "rerun on an idle machine")
 
     @property
     def config(self) -> Config | None:
@@ -58,7 +79,9 @@ class Advice:
                 "config": self.config.as_dict() if self.config else None,
                 "error": self.error, "clock": self.clock, "time": self.time,
                 "wall": self.run.wall if self.run else None, "cpu": self.run.cpu if self.run else None,
-                "reference_time": self.reference.time(self.clock), "speedup": self.speedup,
+                "reference_time": self.reference.time(self.clock),
+                "speedup": self.speedup if self.timing_reliable else None,
+                "speedup_withheld": self.withheld or None, "cpu_share": self.cpu_share,
                 "reference_uncertainty": self.uncertainty, "verified_error": self.verified_error,
                 "verified": self.verified, "message": self.message}
 
@@ -66,9 +89,13 @@ class Advice:
         what = {"peak": "peak tip deflection", "rms": "RMS tip trajectory"}[self.output]
         if self.run is None:
             return f"tolerance {self.tolerance:g} on the {what}: {self.message}"
-        s = (f"tolerance {self.tolerance:g} on the {what}: cheapest is {self.config.label} "
-             f"(error {self.error:.2g}, {self.time:.3g} s {self.clock}), {self.speedup:.3g}x faster than the "
-             f"reference {self.reference.config.label} ({self.reference.time(self.clock):.3g} s)")
+        if self.timing_reliable:
+            s = (f"tolerance {self.tolerance:g} on the {what}: cheapest is {self.config.label} "
+                 f"(error {self.error:.2g}, {self.time:.3g} s {self.clock}), {self.speedup:.3g}x faster than the "
+                 f"reference {self.reference.config.label} ({self.reference.time(self.clock):.3g} s)")
+        else:
+            s = (f"tolerance {self.tolerance:g} on the {what}: {self.config.label} meets it "
+                 f"(error {self.error:.2g}); {self.withheld}")
         if self.verified is not None:
             s += (f"; re-run: error {self.verified_error:.2g} "
                   + ("meets it" if self.verified else "DOES NOT meet it"))
@@ -123,6 +150,24 @@ class CostReport:
     def ladder_runs(self) -> list[Run]:
         return self.by_role("ladder")
 
+    @property
+    def cpu_share(self) -> float:
+        """Median CPU share (CPU time / wall time) of the timed runs: near 1 when each
+        run had a core to itself; nan when none was timed."""
+        x = [r.cpu_share for r in self.runs if r.cpu_share is not None and math.isfinite(r.cpu_share)]
+        return float(np.median(x)) if x else float("nan")
+
+    @property
+    def timing_warning(self) -> str:
+        """A warning when the runs shared their cores ('' otherwise)."""
+        share = self.cpu_share
+        if not (math.isfinite(share) and share < MIN_CPU_SHARE):
+            return ""
+        return (f"WARNING the ladder ran with a median CPU share of {share:.2f} (below {MIN_CPU_SHARE:g}): "
+                "other work shared the cores, so wall times are inflated unevenly and not comparable "
+                "between configurations; the advice states no speed-ups. Rerun on an idle machine "
+                "(or with --jobs 1)")
+
     def convergence(self) -> dict:
         """One more step in modes and in tolerance: how much each changes the
         reference, next to the smallest error reported."""
@@ -173,9 +218,9 @@ class CostReport:
                         "tolerance changes it that much); extend the ladder to more modes")
             elif best is not None:
                 msg += f"; the most accurate run is {best.config.label} (error {best.error(output):.2g})"
-            return Advice(tolerance, output, None, ref, unc, message=msg, clock=clock)
+            return Advice(tolerance, output, None, ref, unc, message=msg, clock=clock, cpu_share=self.cpu_share)
         best = min(cands, key=lambda r: r.time(clock))
-        return Advice(tolerance, output, best, ref, unc, clock=clock,
+        return Advice(tolerance, output, best, ref, unc, clock=clock, cpu_share=self.cpu_share,
                       message=f"error {best.error(output):.2g} + reference uncertainty {unc:.2g} <= {tolerance:g}")
 
     def verify(self, advice: Advice) -> Advice:
@@ -225,7 +270,8 @@ class CostReport:
             "scene": self.scene.name, "source": self.scene.source, "columns": self.columns(),
             "t_end": self.scene.time.t_end, "n_out": self.scene.time.n_out,
             "machine": self.machine, "repeats": self.repeats, "jobs": self.jobs, "elapsed": self.elapsed,
-            "clock": self.clock,
+            "clock": self.clock, "cpu_share": self.cpu_share, "min_cpu_share": MIN_CPU_SHARE,
+            "timing_warning": self.timing_warning or None,
             "ladder": _jsonable(dataclasses.asdict(self.ladder)),
             "reference": {"config": ref.config.as_dict(), "wall": ref.wall, "peak": ref.peak,
                           "t_peak": ref.t_peak, "status": ref.status},
@@ -263,6 +309,10 @@ class CostReport:
         ref = self.reference
         lines += [""] + self.notes + [f"reference: {ref.config.label}, wall {ref.wall:.3g} s, peak {ref.peak:.6g} m "
                                       f"at t = {ref.t_peak:.4g} s"]
+        lines.append(f"median CPU share of the runs {_g(self.cpu_share)} (CPU time / wall time; "
+                     f"below {MIN_CPU_SHARE:g} the times are not comparable)")
+        if self.timing_warning:
+            lines.append(self.timing_warning)
         for output in OUTPUTS:
             c = conv[output]
             lines.append(f"  {output:4s}: one more mode step changes it by {_g(c['modes_change'])}, "
@@ -364,3 +414,45 @@ def machine_info() -> dict:
     return {"cpu": cpu, "cores": cores, "load_average_1min": load, "python": platform.python_version(),
             "numpy": np.__version__, "platform": platform.platform()}
 
+
+
+def measured_method_costs(scene: Scene, cost_json) -> str | None:
+    """What a cost ladder of ``scene`` written earlier (``cost_json``, a
+    ``cost.json`` of :meth:`CostReport.write`) measured about explicit against
+    implicit methods at the scene's model and modes, as one sentence; None when
+    there is no such file or it is of another scene (name, t_end) or has no
+    finished runs of both kinds.  This is what a run's stiffness note quotes
+    instead of guessing which method is cheaper."""
+    import json
+    from .ladder import EXPLICIT_METHODS, IMPLICIT_METHODS
+    try:
+        data = json.loads(Path(cost_json).read_text())
+    except (OSError, ValueError):
+        return None
+    if data.get("scene") != scene.name or data.get("t_end") != scene.time.t_end:
+        return None
+    J = (scene.modes.Nx, scene.modes.Ny)
+    best: dict[str, tuple[float, str]] = {}
+    shares = []
+    for r in data.get("runs", []):
+        if (r.get("role") != "ladder" or r.get("status") != "ok" or r.get("order") != scene.order
+                or (r.get("Nx"), r.get("Ny")) != J or not isinstance(r.get("wall"), (int, float))):
+            continue
+        kind = "explicit" if r["method"] in EXPLICIT_METHODS else "implicit" if r["method"] in IMPLICIT_METHODS else None
+        if kind is None:
+            continue
+        if isinstance(r.get("cpu_share"), (int, float)):
+            shares.append(r["cpu_share"])
+        if kind not in best or r["wall"] < best[kind][0]:
+            best[kind] = (float(r["wall"]), f"{r['method']} rtol {r['rtol']:g}")
+    if len(best) < 2:
+        return None
+    (te, ce), (ti, ci) = best["explicit"], best["implicit"]
+    verdict = (f"the fastest implicit run was {ti / te:.3g}x slower" if ti > te else
+               f"the fastest implicit run was {te / ti:.3g}x faster")
+    text = (f"the cost ladder in {Path(cost_json).parent} measured at {scene.order} {J[0]}x{J[1]}: fastest explicit "
+            f"{ce} {te:.3g} s, fastest implicit {ci} {ti:.3g} s: {verdict}")
+    share = float(np.median(shares)) if shares else float("nan")
+    if np.isfinite(share) and share < MIN_CPU_SHARE:
+        text += f" (but it ran with a median CPU share of {share:.2f}: the times are not reliable)"
+    return text

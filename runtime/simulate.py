@@ -422,7 +422,7 @@ def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None
     res.checks = physics_checks(res, system.drive.free_from, integ.rtol)
     res.checks["deflection_validity"] = _validity(res, scene.body.length)
     if integ.method in C_METHODS and res.nstep:
-        res.diagnostics["stiffness"] = stiffness_diagnosis(model, res)
+        res.diagnostics["stiffness"] = stiffness_diagnosis(model, res, integ.method)
     res.provenance = provenance(kernel=model.kernel_info(), command=command)
     return res
 
@@ -438,16 +438,23 @@ def _validity(res: Result, length: float) -> dict:
     return {"value": peak / length, "bound": 1.0, "passed": ok, "message": msg}
 
 
-def stiffness_diagnosis(model: Model, res: Result) -> dict:
+#: Largest |h lambda| on the imaginary axis for which the explicit methods are
+#: stable (the highest assumed mode is an undamped oscillation, lambda = i omega).
+STABILITY_LIMIT = {"dopri5": 3.3, "dop853": 6.0}
+
+
+def stiffness_diagnosis(model: Model, res: Result, method: str = "dop853") -> dict:
     """Is the explicit integrator's step set by stability rather than accuracy?
 
-    Compares the mean accepted step with the period of the highest assumed
-    mode (linearized at q = 0 and the largest spin of the run).  With
-    ``h * omega_max`` above ~1 the steps are within a small factor of the
-    explicit stability limit (about 3.3 for DOPRI5 and 6 for DOP853 on the
-    imaginary axis): stability, not the tolerance, sets the cost, and an
-    implicit method (``radau``/``bdf``, with the analytic Jacobian) or fewer
-    modes may be cheaper if the high modes are not needed.
+    Compares the mean accepted step ``h`` with the period of the highest
+    assumed mode (linearized at q = 0 and the largest spin of the run): with
+    ``h * omega_max`` above 1 the steps are within a small factor of the
+    explicit stability limit (``STABILITY_LIMIT``, about 3.3 for DOPRI5 and 6
+    for DOP853): the mode count, more than the tolerance, sets the number of
+    steps.  Only that is measured here.  Whether an implicit method would be
+    cheaper is not: its steps are longer but each costs a Jacobian, a
+    factorization and Newton iterations in Python (``rotplate cost`` times
+    both); the message says so instead of guessing.
     """
     from .linear import linear_model
     import scipy.linalg as sl
@@ -458,12 +465,19 @@ def stiffness_diagnosis(model: Model, res: Result) -> dict:
     omega_max = float(np.sqrt(max(sl.eigh(lm.stiffness(Om), lm.M, eigvals_only=True)[-1], 0.0)))
     h = res.t_stop / res.nstep
     ratio = h * omega_max
+    limit = STABILITY_LIMIT.get(method, STABILITY_LIMIT["dop853"])
+    floor = res.t_stop * omega_max / limit          # fewest steps stability allows
     limited = ratio > 1.0
-    return {"omega_max": omega_max, "mean_step": h, "h_omega_max": ratio, "stability_limited": limited,
-            "message": (f"explicit steps are stability-limited: mean step {h:.3g} s vs highest mode "
-                        f"{omega_max:.4g} rad/s (h*omega = {ratio:.2g}); an implicit method (radau/bdf) "
-                        "or fewer modes may be cheaper when the high modes are not needed")
-            if limited else f"explicit steps resolve the highest mode (h*omega = {ratio:.2g})"}
+    if limited:
+        msg = (f"explicit steps are near the stability limit of the highest assumed mode: mean step "
+               f"{h:.3g} s x {omega_max:.4g} rad/s = {ratio:.2g} ({method} is stable up to about {limit:g}; "
+               f"{res.nstep} steps where stability alone needs {floor:.0f}): the mode count, more than rtol, "
+               "sets the cost, and fewer modes cost fewer steps; whether radau/bdf would be cheaper is "
+               "not measured by a run (`rotplate cost` times them)")
+    else:
+        msg = f"explicit steps resolve the highest mode (h*omega = {ratio:.2g}): the tolerance sets the steps"
+    return {"omega_max": omega_max, "mean_step": h, "h_omega_max": ratio, "stability_limit": limit,
+            "stability_floor_steps": floor, "stability_limited": limited, "message": msg}
 
 
 def _observables(system: _System, t: np.ndarray, Y: np.ndarray, V: np.ndarray,
