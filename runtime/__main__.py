@@ -1,4 +1,4 @@
-"""Command line: ``rotplate {run,explain,modes,cost,sweep,examples,cache} ...`` (also ``python -m runtime``).
+"""Command line: ``rotplate {run,explain,modes,cost,sweep,compare,examples,cache} ...`` (also ``python -m runtime``).
 
 Exit statuses:
 
@@ -104,6 +104,15 @@ def _parser() -> argparse.ArgumentParser:
                     help="change a value of the sweep (sweep.*, output.*) or of its base scene (any other section)")
     sw.add_argument("--max-points", type=_positive_int, metavar="N", help="allow up to N points (default: sweep.max_points)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
+    cmp = sub.add_parser("compare", help="run time scenes and overlay their tip deflections (model orders, "
+                                         "plate and beam, parameter sets)")
+    cmp.add_argument("scenes", nargs="*", metavar="SCENE", help="time-domain scene files (TOML)")
+    cmp.add_argument("--example", dest="examples", action="append", default=[], metavar="NAME",
+                     help="a shipped scene by name (repeatable; after the files)")
+    cmp.add_argument("--set", dest="changes", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                     help="change one value in every scene, validated like the files (repeatable)")
+    cmp.add_argument("--out", help="output directory (default: out/compare_<first>_<second>...)")
+    cmp.add_argument("--title", help="title of the figure")
     exm = sub.add_parser("examples", help="list the shipped scenes (or copy them into a folder)")
     exm.add_argument("--copy", metavar="DIR", help="copy the shipped scene files into DIR to edit them")
     cache = sub.add_parser("cache", help="the compiled-kernel cache")
@@ -280,6 +289,54 @@ def cmd_sweep(args) -> int:
     return cli_sweep(args)
 
 
+def cmd_compare(args) -> int:
+    from .compare import compare_scenes, write_comparison
+    from .resources import example_path
+
+    changes = parse_assignments(args.changes)
+    paths = list(args.scenes)
+    for name in args.examples:
+        try:
+            paths.append(example_path(name))
+        except KeyError:
+            raise UsageError(f"--example {name!r} is not a shipped scene; `rotplate examples` lists them") from None
+    if len(paths) < 2:
+        raise UsageError("`compare` needs at least two time scenes (files or --example NAME)")
+    scenes = [load_scene(p, kind="time", command="`compare`", changes=changes) for p in paths]
+    default = Path("out") / ("compare_" + "_".join(sc.name for sc in scenes))[:200]
+    if args.out is not None:
+        out, what = Path(args.out), f"--out {args.out}"
+    else:
+        out, what = default, f"default output folder {default}"
+    why = output_problem(out)
+    if why:
+        raise UsageError(f"{what} {why}")
+    _ready_cache()
+    from .simulate import simulate
+    flag = StopFlag()
+    with stop_requests(flag):
+        results = []
+        for sc in scenes:
+            results.append(simulate(sc, stop=flag))
+            if flag:
+                break
+        cmp = compare_scenes(scenes[:len(results)], results)
+        files = write_comparison(cmp, out, title=args.title, stop=flag)
+    for res in results:
+        peak, t_peak = res.peak_tip
+        where = "|w(a, b/2)|" if res.scene.body.structure == "plate" else "|w(L)|"
+        print(f"{res.scene.name}: {res.status}" + (f" - {res.message}" if res.message else ""))
+        print(f"  model {res.scene.order}, {res.scene.modes.Nx}x{res.scene.modes.Ny} modes; "
+              f"peak {where} = {peak:.5g} m at t = {t_peak:.4g} s")
+        for w in res.warnings:
+            print(f"  {w}")
+    for d in cmp.differences():
+        print(f"{d['scene']} against {d['against']}: peak ratio {d['peak_ratio']:.4g}, largest tip difference "
+              f"{d['max_tip_difference_m']:.3g} m over t in [0, {d['common_interval_s'][1]:.4g}] s")
+    print(f"wrote {len(files)} files to {out}")
+    return exit_status(flag.signum) if flag else 0
+
+
 def cmd_examples(args) -> int:
     from .resources import example_scenes
     from .scene import load_scene as _load
@@ -322,7 +379,7 @@ def cmd_cache(args) -> int:
 
 
 COMMANDS = {"run": cmd_run, "explain": cmd_explain, "modes": cmd_modes, "cost": cmd_cost,
-            "sweep": cmd_sweep, "examples": cmd_examples, "cache": cmd_cache}
+            "sweep": cmd_sweep, "compare": cmd_compare, "examples": cmd_examples, "cache": cmd_cache}
 
 
 def main(argv=None) -> int:

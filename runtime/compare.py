@@ -26,6 +26,9 @@ Entry points:
     ``delta = R / L`` (linearized ``foac`` model, docs/physics.md section 3 for a beam).
 ``write_doc_figures(out_dir)``
     the figures of ``docs/beam.md`` (``python -m runtime.compare docs/figures``).
+``compare_scenes(scenes) -> Comparison``, ``write_comparison(cmp, out_dir)``
+    any time scenes run and overlaid (model orders, plate and beam, two
+    parameter sets, ...): ``rotplate compare A.toml B.toml ...``.
 
 Units are SI; deflections in metres.
 """
@@ -42,7 +45,7 @@ from .scene import Beam, Hub, Modes, Plate, Scene, body_effects
 from .simulate import Result, simulate
 
 __all__ = ["equivalent_beam", "beam_scene_for", "compare_plate_beam", "PlateBeamComparison",
-           "beam_chordwise_frequencies", "write_doc_figures"]
+           "beam_chordwise_frequencies", "write_doc_figures", "Comparison", "compare_scenes", "write_comparison"]
 
 STIFFNESS = ("narrow", "wide")
 
@@ -148,34 +151,96 @@ def compare_plate_beam(plate_scene: Scene, beam_scene: Scene, out_png=None, *,
 
 
 def _draw(cmp: PlateBeamComparison, path: Path, title: str | None) -> Path:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .figures import figure_bytes
+    from .files import write_bytes
+    from .time_plots import tip_figure
 
     p, b = cmp.plate, cmp.beam
-    plate, beam = p.scene.plate, b.scene.beam
-    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7, 5.2), sharex=True, layout="constrained",
-                                  gridspec_kw={"height_ratios": [3, 1.2]})
-    ax.plot(p.t, p.tip, label=f"plate {p.scene.order} {p.scene.modes.Nx}x{p.scene.modes.Ny}: "
-            f"w(a, b/2), mu = {plate.mu:g}")
-    ax.plot(b.t, b.tip, "--", label=f"beam {b.scene.order} {b.scene.modes.Nx}: w(L), "
-            f"EI = {beam.EI:.4g} N m$^2$")
-    for res, marker in ((p, "o"), (b, "s")):
-        k = int(np.argmax(np.abs(res.tip)))
-        ax.plot(res.t[k], res.tip[k], marker, mfc="none", color="k")
-        ax.annotate(f"{abs(res.tip[k]):.4f} m", (res.t[k], res.tip[k]), textcoords="offset points",
-                    xytext=(8, -4 if res.tip[k] > 0 else 4), fontsize=8)
-    ax.set(ylabel="tip deflection [m]",
-           title=title or f"plate vs beam: peak ratio {cmp.ratio:.4f}")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    t = p.t[p.t <= b.t[-1]]
-    ax2.plot(t, p.tip[:t.size] - np.interp(t, b.t, b.tip), color="C3")
-    ax2.set(xlabel="t [s]", ylabel="plate - beam [m]")
-    ax2.grid(alpha=0.3)
-    out = save_figure(fig, path, dpi=120)
-    plt.close(fig)
-    return out
+    labels = [f"plate {p.scene.order} {p.scene.modes.Nx}x{p.scene.modes.Ny}: w(a, b/2), mu = {p.scene.plate.mu:g}",
+              f"beam {b.scene.order} {b.scene.modes.Nx}: w(L), EI = {b.scene.beam.EI:.4g} N m$^2$"]
+    fig = tip_figure([p, b], labels=labels, title=title or f"plate vs beam: peak ratio {cmp.ratio:.4f}")
+    fmt = path.suffix.lstrip(".") or "png"
+    return write_bytes(path, figure_bytes(fig, fmt, 300))
+
+
+# ---------------------------------------------------------------------------
+# Any time scenes side by side
+# ---------------------------------------------------------------------------
+
+
+@dataclass
+class Comparison:
+    """Results of several time scenes on one set of axes (``rotplate compare``).
+
+    results: one :class:`Result` per scene, in the order given; ``labels`` the
+    legend texts.  :meth:`summary` gives per run the status, the stop time and
+    the peak, and against the first run the peak ratio and the largest
+    difference of the tip deflection over the common interval [m]."""
+
+    results: list
+    labels: list
+
+    def differences(self) -> list[dict]:
+        ref = self.results[0]
+        out = []
+        for res in self.results[1:]:
+            t_end = min(ref.t[-1], res.t[-1]) if ref.t.size and res.t.size else math.nan
+            sel = ref.t <= t_end
+            diff = (float(np.max(np.abs(np.interp(ref.t[sel], res.t, res.tip) - ref.tip[sel])))
+                    if np.any(sel) else math.nan)
+            out.append({"scene": res.scene.name, "against": ref.scene.name, "common_interval_s": [0.0, t_end],
+                        "max_tip_difference_m": diff, "peak_ratio": res.peak_tip[0] / ref.peak_tip[0]
+                        if ref.peak_tip[0] > 0 else math.nan})
+        return out
+
+    def summary(self) -> dict:
+        runs = []
+        for res, label in zip(self.results, self.labels):
+            peak, t_peak = res.peak_tip
+            runs.append({"scene": res.scene.name, "label": label, "source": res.scene.source,
+                         "structure": res.scene.body.structure, "order": res.scene.order,
+                         "modes": [res.scene.modes.Nx, res.scene.modes.Ny], "status": res.status,
+                         "message": res.message, "t_end": res.scene.time.t_end, "t_stop": res.t_stop,
+                         "peak_tip_deflection": peak, "peak_tip_time": t_peak, "warnings": res.warnings})
+        return {"kind": "compare", "status": "ok", "runs": runs, "differences": self.differences()}
+
+
+def compare_scenes(scenes, results=None, labels=None) -> Comparison:
+    """Simulate every time scene (unless its result is given) for one overlay."""
+    from .time_plots import run_label
+    scenes = list(scenes)
+    for sc in scenes:
+        if sc.kind != "time":
+            raise ValueError(f"scene {sc.name!r} is a {sc.kind} scene: compare overlays time scenes")
+    results = list(results) if results is not None else [simulate(sc) for sc in scenes]
+    return Comparison(results, list(labels) if labels is not None else [run_label(r) for r in results])
+
+
+def write_comparison(cmp: Comparison, out_dir, title: str | None = None, stop=None) -> list[str]:
+    """``summary.json`` (the runs and their differences, how it was made), the
+    scenes (``scene_<k>_<name>.toml``, each reproducing its run) and
+    ``tip.<fmt>`` (the overlay, and the differences to the first run), as one
+    set; format and dpi from the first scene's [output].  Returns the names."""
+    from .figures import figure_bytes
+    from .outdir import ResultDir
+    from .provenance import provenance
+    from .result import dumps
+    from .signals import stop_requests
+    from .time_plots import tip_figure
+
+    first = cmp.results[0].scene.output
+    with stop_requests(stop) as stop, ResultDir(out_dir) as rd:
+        seen = stop.count
+        data = cmp.summary()
+        data["rotplate"] = provenance(kernel=None)
+        rd.write_text("summary.json", dumps(data))
+        for k, res in enumerate(cmp.results, start=1):
+            rd.write_text(f"scene_{k}_{res.scene.name}.toml", res.scene.to_toml(
+                header=f"scene {k} of a rotplate comparison; `rotplate run` on it reproduces its run"))
+        if stop.count == seen and any(r.t.size > 1 for r in cmp.results):
+            fig = tip_figure(cmp.results, labels=cmp.labels, title=title)
+            rd.write_bytes(f"tip.{first.format}", figure_bytes(fig, first.format, first.dpi))
+        return list(rd.written)
 
 
 # ---------------------------------------------------------------------------
@@ -279,25 +344,17 @@ def write_doc_figures(out_dir="docs/figures", scenes_dir="scenes") -> list[Path]
 
 
 def main(argv=None) -> int:
-    """``python -m runtime.compare PLATE.toml BEAM.toml OUT.png`` or ``python -m runtime.compare DIR``."""
-    import json
+    """``python -m runtime.compare FIGURE_DIR`` (the figures of docs/beam.md), or the
+    arguments of ``rotplate compare`` (``python -m runtime.compare A.toml B.toml ...``)."""
     import sys
 
-    from .scene import load_scene
-
     args = list(sys.argv[1:] if argv is None else argv)
-    if len(args) == 1:
+    if len(args) == 1 and not args[0].endswith(".toml"):
         for p in write_doc_figures(args[0]):
             print(p)
         return 0
-    if len(args) != 3:
-        print("usage: python -m runtime.compare PLATE.toml BEAM.toml OUT.png\n"
-              "       python -m runtime.compare FIGURE_DIR   (the figures of docs/beam.md)",
-              file=sys.stderr)
-        return 2
-    cmp = compare_plate_beam(load_scene(args[0]), load_scene(args[1]), args[2])
-    print(json.dumps(cmp.summary(), indent=1))
-    return 0
+    from .__main__ import main as cli
+    return cli(["compare", *args])
 
 
 if __name__ == "__main__":

@@ -14,7 +14,11 @@ other run's):
 * ``trajectory.csv``  the same, one column per quantity and mode, units in the column
                       names (``tip_m``, ``q1_m``), readable by ``pandas.read_csv`` as is;
 * ``trajectory.nc``   NetCDF (``[output] netcdf = true``): ``Result.to_xarray()``;
-* ``tip.png``, ``energy.png``  tip deflection and energies versus time.
+* ``tip.<fmt>``, ``energy.<fmt>``  tip deflection, and energies with the work of the hub
+                      torque and the power-balance residual, versus time;
+* ``free_phase.<fmt>`` while the hub turns freely (paper Fig. 4): T, U, T + U on their
+                      own scale and the relative drift of T + U and of the hub momentum;
+  ``<fmt>`` is ``[output] format`` (png, svg, pdf; PNG at ``[output] dpi``).
 
 Everything but ``timing.json`` is a function of the scene and the machine: the
 same scene gives the same bytes.
@@ -100,38 +104,22 @@ def _scene_header(res: Result) -> str:
             f"`rotplate run scene.toml` reproduces it\ncommand: {p.get('command', '')}")
 
 
-def _figure_bytes(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120, metadata={"Software": None})
-    return buf.getvalue()
+def figure_names(res: Result) -> list[str]:
+    """The figures a run writes: ``tip``, ``energy`` and, when the hub turns freely
+    for part of the run, ``free_phase`` (each ``.<[output] format>``)."""
+    names = ["tip", "energy"]
+    if res.free_from is not None and res.t.size and res.t[-1] > res.free_from:
+        names.append("free_phase")
+    fmt = res.scene.output.format
+    return [f"{n}.{fmt}" for n in names]
 
 
 def _plots(res: Result) -> dict[str, bytes]:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from .figures import figure_bytes
+    from .time_plots import energy_figure, free_phase_figure, run_label, tip_figure
 
-    title = f"{res.scene.name} ({res.scene.order}, {res.scene.modes.Nx}x{res.scene.modes.Ny} modes)"
-    if res.status != "ok":
-        title += f": {res.status} at t = {res.t_stop:.3g} s"
-    where = "w(a, b/2)" if res.scene.body.structure == "plate" else "w(L)"
-    out = {}
-    fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
-    ax.plot(res.t, res.tip)
-    ax.set(xlabel="t [s]", ylabel=f"{where} [m]", title=title)
-    ax.grid(alpha=0.3)
-    out["tip.png"] = _figure_bytes(fig)
-    plt.close(fig)
-    fig, ax = plt.subplots(figsize=(7, 3.6), layout="constrained")
-    ax.plot(res.t, res.T, label="T (kinetic)")
-    ax.plot(res.t, res.U, label="U (strain)")
-    ax.plot(res.t, res.E, "k--", label="T + U")
-    ax.plot(res.t, res.work, ":", label="work of the hub torque")
-    if getattr(res, "dissipated", None) is not None:
-        ax.plot(res.t, res.dissipated, "-.", label="dissipated by damping")
-    ax.set(xlabel="t [s]", ylabel="energy [J]", title=title)
-    ax.legend()
-    ax.grid(alpha=0.3)
-    out["energy.png"] = _figure_bytes(fig)
-    plt.close(fig)
-    return out
+    o = res.scene.output
+    title = run_label(res)
+    figs = {"tip": lambda: tip_figure([res], labels=[title], difference=False), "energy": lambda: energy_figure(res),
+            "free_phase": lambda: free_phase_figure(res, res.free_from)}
+    return {name: figure_bytes(figs[name.rsplit(".", 1)[0]](), o.format, o.dpi) for name in figure_names(res)}

@@ -133,6 +133,8 @@ class Result:
     units: dict = field(default_factory=lambda: dict(UNITS))
     provenance: dict = field(default_factory=dict)
     stop_signal: int | None = None
+    #: time [s] from which the hub turns freely (no torque), None if it never does
+    free_from: float | None = None
 
     # -- figures ------------------------------------------------------------
     @property

@@ -39,7 +39,8 @@ Format (defaults in parentheses)::
                  Omega0 [rad/s] for torque-driven and free motion
     [time]       t_end [s] (required), n_out (2001)
     [integrator] method ("dop853"), rtol (1e-8), atol (1e-10), max_step [s] (0 = unlimited)
-    [output]     dir ("out/<name>"), plots (true), csv (true)
+    [output]     dir ("out/<name>"), plots (true), csv (true), netcdf (false),
+                 format = "png" | "svg" | "pdf" ("png"): the figures, dpi (300): PNG resolution
     [modal]      sigma, mu | [plate];  delta | [hub] R;  gamma | gamma_range | Omega;
                  n_freq (8), track = "mac" | "sorted" ("mac")
 
@@ -140,6 +141,9 @@ class Scene:
             d["modal"] = _modal_dict(self)
         d["output"] = {"dir": str(self.output.dir), "plots": self.output.plots,
                        "csv": self.output.csv, "netcdf": self.output.netcdf}
+        for key, default in (("format", "png"), ("dpi", 300)):      # written when not the default
+            if getattr(self.output, key) != default:
+                d["output"][key] = getattr(self.output, key)
         return d
 
     def replace(self, changes: dict | None = None) -> "Scene":

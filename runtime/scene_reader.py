@@ -449,7 +449,7 @@ def _read_integrator(s: "_Section", time: TimeGrid) -> Integrator:
 
 
 def _read_output(s: "_Section", name: str, check: bool = True) -> Output:
-    """[output]: dir (default out/<name>, must be creatable), plots, csv, netcdf."""
+    """[output]: dir (default out/<name>, must be creatable), plots, csv, netcdf, format, dpi."""
     s.check_keys()
     raw = s.string("dir", default=None)
     if raw is not None and not raw.strip():
@@ -458,8 +458,12 @@ def _read_output(s: "_Section", name: str, check: bool = True) -> Output:
     problem = path_problem(raw if raw is not None else directory) if check else None
     if problem:
         s.fail("dir", problem, raw if raw is not None else str(directory))
+    from .figures import DEFAULT_DPI, DEFAULT_FORMAT, FORMATS, MAX_DPI, MIN_DPI
     return Output(dir=directory, plots=s.boolean("plots", default=True),
-                  csv=s.boolean("csv", default=True), netcdf=s.boolean("netcdf", default=False))
+                  csv=s.boolean("csv", default=True), netcdf=s.boolean("netcdf", default=False),
+                  format=s.choice("format", FORMATS, "figure format", default=DEFAULT_FORMAT),
+                  dpi=s.integer("dpi", "PNG resolution dpi [dots per inch]", MIN_DPI, MAX_DPI,
+                                default=DEFAULT_DPI))
 
 
 def _read_modal(s: "_Section", plate: Plate | None, hub: Hub, hub_section: "_Section",

@@ -103,7 +103,7 @@ _SECTION_KEYS = {
                "q0", "qd0", "theta0"),
     "time": ("t_end", "n_out"),
     "integrator": ("method", "rtol", "atol", "max_step", "max_steps", "max_wall_time"),
-    "output": ("dir", "plots", "csv", "netcdf"),
+    "output": ("dir", "plots", "csv", "netcdf", "format", "dpi"),
     "modal": ("sigma", "mu", "delta", "gamma", "gamma_range", "Omega", "n_freq", "track"),
     "tip": ("mass", "inertia"),
     "damping": ("stiffness_proportional", "mass_proportional"),
@@ -326,12 +326,15 @@ class Integrator:
 class Output:
     """Where and what to write: dir (relative paths are relative to the working
     directory at run time; not created at load time), plots, csv, netcdf
-    (``trajectory.nc``, time scenes)."""
+    (``trajectory.nc``, time scenes); format of the figures (one of
+    ``runtime.figures.FORMATS``: png, svg, pdf) and dpi (PNG resolution)."""
 
     dir: Path
     plots: bool = True
     csv: bool = True
     netcdf: bool = False
+    format: str = "png"
+    dpi: int = 300
 
 
 @dataclass(frozen=True)

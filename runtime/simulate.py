@@ -419,6 +419,7 @@ def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None
     res.wall_time, res.cpu_time, res.started = wall, cpu, started
     res.stop_signal = stop.signum
     res.t_stop = float(res.t[-1]) if res.t.size else 0.0
+    res.free_from = system.drive.free_from
     res.checks = physics_checks(res, system.drive.free_from, integ.rtol)
     res.checks["deflection_validity"] = _validity(res, scene.body.length)
     if integ.method in C_METHODS and res.nstep:
