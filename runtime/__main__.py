@@ -267,7 +267,14 @@ def cmd_modes(args) -> int:
         files = write_modal_outputs(res, out, stop=flag)
     print(f"{scene.name}: modal sweep over {len(scene.modal.gamma)} values of gamma, "
           f"{scene.modes.Nx}x{scene.modes.Ny} modes")
-    print(res.event_table())
+    G = res.gamma.size
+    print(f"natural frequencies ({'every spin' if G <= 12 else f'12 of {G} spins; all in loci_sorted.csv'}):")
+    print(res.frequency_table())
+    if res.events:
+        print(f"veering events ({len(res.events)}):")
+        print(res.event_table())
+    else:
+        print(f"no veering events between gamma = {res.gamma[0]:g} and {res.gamma[-1]:g}")
     print(f"  wrote {len(files)} files to {out}")
     if flag:
         return _say_interrupted(flag, "while writing the results (the set was completed first)")

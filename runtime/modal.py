@@ -1,4 +1,4 @@
-"""Free vibration of the spinning plate and frequency veering (SPEC sections 3 and 4.4-4.5).
+"""Free vibration of the spinning plate and frequency veering (docs/physics.md section 3, docs/modal.md).
 
 A sweep over the dimensionless spin ``gamma`` solves the exact pencil of
 :mod:`runtime.pencil` at every spin, tracks the loci by their mode shapes
@@ -146,6 +146,31 @@ class ModalResult:
         return [np.asarray(seg) for seg in gen.lines(0.0)]
 
     # -- summaries --------------------------------------------------------
+    def frequency_table(self, max_rows: int = 12, digits: int = 4) -> str:
+        """Markdown table of the sorted frequencies: one row per spin (at most
+        ``max_rows``, evenly spaced over the sweep, first and last included), the
+        dimensionless omega_k and, for a dimensional sweep, Omega [rad/s and rpm]
+        and nu_k / (2 pi) [Hz]; ``digits`` decimals."""
+        G = self.gamma.size
+        rows = list(range(G)) if G <= max_rows else sorted(
+            {int(round(x)) for x in np.linspace(0, G - 1, max_rows)})
+        n = self.n_freq
+        head = ["gamma"] + (["Omega [rad/s]", "[rpm]"] if self.Omega is not None else [])
+        head += [f"omega_{k + 1}" for k in range(n)]
+        dim = self.T_star is not None and self.Omega is not None
+        if dim:
+            head += [f"f_{k + 1} [Hz]" for k in range(n)]
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        for i in rows:
+            cells = [f"{self.gamma[i]:.6g}"]
+            if self.Omega is not None:
+                cells += [f"{self.Omega[i]:.6g}", f"{self.Omega[i] * 30.0 / np.pi:.6g}"]
+            cells += [f"{w:.{digits}f}" for w in self.omega_sorted[i, :n]]
+            if dim:
+                cells += [f"{w / self.T_star / (2 * np.pi):.{digits}f}" for w in self.omega_sorted[i, :n]]
+            lines.append("| " + " | ".join(cells) + " |")
+        return "\n".join(lines)
+
     def event_table(self) -> str:
         """Markdown table of the events."""
         rows = ["| modes | gamma | omega_k | omega_k+1 | gap | rel. gap | width w | class | crossing |",

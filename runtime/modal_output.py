@@ -63,10 +63,13 @@ def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = No
     * ``summary.json``  what was swept and how the result was made (version, software, machine, command)
     * ``events.json``   model, criterion, events, chains (always)
     * ``loci_sorted.csv``, ``loci_tracked.csv``  frequencies per spin (csv)
-    * ``loci.png``      the first n frequencies versus gamma, events marked (Fig. 6 style)
-    * ``loci_tracked.png``  MAC-tracked loci coloured by parity
-    * ``nodal_mode<k>.png`` nodal-line panels of sorted mode k across spins (Figs. 7-9)
-    * ``nodal_overlay_mode<k>.png`` the same lines overlaid (Fig. 10)
+    * ``loci.<fmt>``    the first n frequencies versus gamma, events marked (Fig. 6 style;
+                        a dimensional scene in Hz against rpm)
+    * ``loci_tracked.<fmt>``  MAC-tracked loci coloured by parity
+    * ``nodal_mode<k>.<fmt>`` nodal-line panels of sorted mode k across spins (Figs. 7-9)
+    * ``nodal_overlay_mode<k>.<fmt>`` the same lines overlaid (Fig. 10)
+
+    (``<fmt>``: the scene's ``[output] format``, png without a scene.)
 
     ``plots`` / ``csv`` default to the scene's [output] flags (True without a
     scene); ``nodal`` maps 1-based mode -> list of spins (default: the modes of
