@@ -1,7 +1,7 @@
 # Pipeline: derive/ (SymPy: field -> energies -> Lagrange) -> generated/ (C) -> runtime/ (cffi, simulation)
 PY ?= python3
 
-.PHONY: derive build test bench run clean-cache
+.PHONY: derive build test bench run paper clean-cache
 
 derive:          ## regenerate generated/ from the symbolic derivation
 	$(PY) -m derive generated
@@ -14,6 +14,9 @@ test:            ## the test suite (what CI runs, inside the project venv: sh to
 
 bench:           ## benchmarks; results go to docs/benchmarks.md
 	$(PY) benchmarks/run.py
+
+paper:           ## the paper's tables and figures beside its values: out/paper/report.md, copied to docs/paper.md
+	$(PY) -m runtime paper --out out/paper --docs docs/paper.md
 
 run:             ## the main job: paper's torque-pulse case, hoc model
 	$(PY) -m runtime run scenes/torque60_hoc.toml

@@ -1,4 +1,4 @@
-"""Command line: ``rotplate {run,explain,modes,cost,sweep,compare,examples,cache} ...`` (also ``python -m runtime``).
+"""Command line: ``rotplate {run,explain,modes,cost,sweep,compare,paper,examples,cache} ...`` (also ``python -m runtime``).
 
 Exit statuses:
 
@@ -24,7 +24,7 @@ from pathlib import Path
 
 from ._version import __version__
 from .errors import KernelBuildError, SceneError, UsageError
-from .outdir import OutputError, output_problem
+from .outdir import OutputError, output_problem, path_problem
 from .scene import cli_error_exit, load_scene, parse_assignments
 from .signals import Interrupted, StopFlag, exit_status, raise_on_stop, signal_name, stop_requests
 
@@ -49,6 +49,18 @@ def _relative_tolerance(text: str) -> float:
     if not 0.0 < x < 1.0:
         raise argparse.ArgumentTypeError(f"expected a relative error in (0, 1), e.g. 1e-3, got {text}")
     return x
+
+
+def _dpi(text: str) -> int:
+    """argparse type: a PNG resolution in the range a scene's [output] dpi accepts."""
+    from .figures import MAX_DPI, MIN_DPI
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer in {MIN_DPI}..{MAX_DPI}, got {text!r}") from None
+    if not MIN_DPI <= n <= MAX_DPI:
+        raise argparse.ArgumentTypeError(f"expected an integer in {MIN_DPI}..{MAX_DPI}, got {n}")
+    return n
 
 
 class _Parser(argparse.ArgumentParser):
@@ -113,6 +125,16 @@ def _parser() -> argparse.ArgumentParser:
                      help="change one value in every scene, validated like the files (repeatable)")
     cmp.add_argument("--out", help="output directory (default: out/compare_<first>_<second>...)")
     cmp.add_argument("--title", help="title of the figure")
+    pap = sub.add_parser("paper", help="regenerate the paper's tables and figures beside its published values")
+    pap.add_argument("--out", default="out/paper", help="output directory (default: out/paper)")
+    pap.add_argument("--quick", action="store_true",
+                     help="time scenes cut short after the features the paper quotes (a test of the report)")
+    pap.add_argument("--jobs", type=_positive_int, default=None,
+                     help="time scenes run at a time (default: min(2, cores))")
+    pap.add_argument("--format", choices=("png", "svg", "pdf"), default="png", help="figure format (default png)")
+    pap.add_argument("--dpi", type=_dpi, default=300, help="PNG resolution (default 300)")
+    pap.add_argument("--docs", metavar="FILE.md",
+                     help="also write the report as FILE.md with its figures in figures/paper/ beside it")
     exm = sub.add_parser("examples", help="list the shipped scenes (or copy them into a folder)")
     exm.add_argument("--copy", metavar="DIR", help="copy the shipped scene files into DIR to edit them")
     cache = sub.add_parser("cache", help="the compiled-kernel cache")
@@ -344,6 +366,22 @@ def cmd_compare(args) -> int:
     return exit_status(flag.signum) if flag else 0
 
 
+def cmd_paper(args) -> int:
+    from .paper import cli_paper
+    out = Path(args.out)
+    why = output_problem(out)
+    if why:
+        raise UsageError(f"--out {args.out} {why}")
+    if args.docs:
+        docs = Path(args.docs)
+        figs = docs.parent / "figures" / "paper"
+        why = path_problem(docs) or output_problem(figs)
+        if why or docs.is_dir():
+            raise UsageError(f"--docs {args.docs} {why or 'is a directory: give a Markdown file name'}")
+    _ready_cache()
+    return cli_paper(args, out)
+
+
 def cmd_examples(args) -> int:
     from .resources import example_scenes
     from .scene import load_scene as _load
@@ -386,7 +424,7 @@ def cmd_cache(args) -> int:
 
 
 COMMANDS = {"run": cmd_run, "explain": cmd_explain, "modes": cmd_modes, "cost": cmd_cost,
-            "sweep": cmd_sweep, "compare": cmd_compare, "examples": cmd_examples, "cache": cmd_cache}
+            "sweep": cmd_sweep, "compare": cmd_compare, "paper": cmd_paper, "examples": cmd_examples, "cache": cmd_cache}
 
 
 def main(argv=None) -> int:

@@ -45,28 +45,40 @@ def run_label(res) -> str:
     return text
 
 
-def _mark_end(ax, res, line):
-    """An 'x' and the stop time where a run ended before t_end."""
+def _mark_end(ax, res, line, ylim=None):
+    """An 'x' and the stop time where a run ended before t_end (at the edge of
+    the axes, with "off scale", when its last deflection is outside ``ylim``)."""
     if res.status == "ok" or res.t.size == 0:
         return
-    ax.plot([res.t[-1]], [res.tip[-1]], marker="x", ms=7, mew=1.6, color=line["color"], ls="none", zorder=5)
-    ax.annotate(f"{res.status}\nt = {res.t_stop:.3g} s", (res.t[-1], res.tip[-1]), xytext=(5, 0),
-                textcoords="offset points", fontsize=6.5, color=line["color"], va="center",
+    y, note = float(res.tip[-1]), ""
+    if ylim is not None and not ylim[0] <= y <= ylim[1]:
+        y, note = (ylim[1] if y > ylim[1] else ylim[0]), f"\n(w = {res.tip[-1]:.3g} m, off scale)"
+        t_in = res.t[(res.tip >= ylim[0]) & (res.tip <= ylim[1])]
+        x = float(t_in[-1]) if t_in.size else float(res.t[-1])
+    else:
+        x = float(res.t[-1])
+    ax.plot([x], [y], marker="x", ms=7, mew=1.6, color=line["color"], ls="none", zorder=5, clip_on=False)
+    ax.annotate(f"{res.status}\nt = {res.t_stop:.3g} s{note}", (x, y), xytext=(5, -4 if note else 0),
+                textcoords="offset points", fontsize=6.5, color=line["color"], va="top" if note else "center",
                 bbox=dict(fc="white", ec="none", alpha=0.8, pad=0.3))
 
 
 def tip_figure(results, labels=None, title: str | None = None, difference: bool | None = None,
-               width: float = COLUMN, ylim=None):
+               width: float = COLUMN, ylim=None, difference_of=None):
     """Tip deflection histories of ``results`` (Result objects) on one axes.
 
     ``labels``: legend text per run (default :func:`run_label`); ``difference``
-    (default: when there are two or more runs on the same grid): a second panel
-    with each run minus the first over their common interval; ``ylim``: the
-    deflection axis limits (a diverging run would otherwise set them)."""
+    (default: when a run besides the first reached t_end): a second panel with
+    each such run minus the first over their common interval (a diverged run
+    has no meaningful difference and is left out there); ``ylim``: the
+    deflection axis limits (a diverging run would otherwise set them);
+    ``difference_of``: indices of the runs drawn in the difference panel
+    (default: every run after the first that reached t_end)."""
     results = list(results)
     labels = list(labels) if labels is not None else [run_label(r) for r in results]
     if difference is None:
-        difference = len(results) > 1
+        difference = bool(difference_of) if difference_of is not None else \
+            any(r.status == "ok" for r in results[1:])
     with style():
         if difference:
             fig, (ax, ax2) = new_figure(width, 3.6, 2, 1, sharex=True, gridspec_kw={"height_ratios": [2.2, 1]})
@@ -74,10 +86,12 @@ def tip_figure(results, labels=None, title: str | None = None, difference: bool 
             fig, ax = new_figure(width, 2.5)
             ax2 = None
         kinds = {r.scene.body.structure for r in results}
+        if ylim is not None:
+            ax.set_ylim(*ylim)
         for i, (res, lab) in enumerate(zip(results, labels)):
             line = LINES[i % len(LINES)]
             ax.plot(res.t, res.tip, label=lab, **line)
-            _mark_end(ax, res, line)
+            _mark_end(ax, res, line, ylim)
         where = " / ".join(sorted({tip_label(r.scene) for r in results}, reverse=True)) if len(kinds) > 1 \
             else tip_label(results[0].scene)
         ax.set_ylabel(f"tip deflection {where} [m]")
@@ -88,7 +102,11 @@ def tip_figure(results, labels=None, title: str | None = None, difference: bool 
         fig.legend(loc="outside upper center", fontsize=6.5, ncol=1)
         if ax2 is not None:
             ref = results[0]
+            pick = set(difference_of) if difference_of is not None else {
+                i for i, r in enumerate(results) if i > 0 and r.status == "ok"}
             for i, res in enumerate(results[1:], start=1):
+                if i not in pick:
+                    continue
                 t_end = min(ref.t[-1], res.t[-1])
                 sel = ref.t <= t_end
                 t = ref.t[sel]
