@@ -1,22 +1,32 @@
-"""Figures of a cost ladder (``runtime.cost``): matplotlib Agg, PNG.
+"""Figures of a cost ladder (``runtime.cost``), one panel per figure at a journal's
+column width (house style and formats of :mod:`runtime.figures`).
 
-``write_figures(report, out_dir, prefix)`` writes
+``write_figures(report, out_dir, prefix)`` writes (``.<fmt>``, png by default):
 
-* ``<prefix>_work_precision.png``: the tolerance sweep at fixed modes, error
-  versus integration wall time (log-log), one marker family per model order,
-  one line (colour) per integrator through the tolerances; top row against the
-  reference (what a user gets), bottom row against the same model at a tight
-  tolerance (the integration error alone); energy drift (free hub) or the
-  power-balance residual (prescribed motion); right-hand-side evaluations
-  versus rtol with the explicit stability floor;
-* ``<prefix>_modes.png``: the mode ladder: error versus J, wall time versus J,
-  error versus wall time;
-* ``<prefix>_scaling.png``: one C right-hand side, coefficient setup and
-  coefficient memory versus J per order, with fitted exponents.
+* the tolerance sweep at fixed modes, error versus integration time (log-log),
+  one marker per model order, one line (colour) per integrator through the
+  tolerances: ``<prefix>_wp_peak`` and ``<prefix>_wp_rms`` against the
+  reference (what a user gets; shaded: within the reference's own
+  uncertainty), ``<prefix>_wp_peak_int`` and ``<prefix>_wp_rms_int`` against
+  the same model at a tight tolerance (the integration error alone),
+  ``<prefix>_wp_check`` the energy drift (free hub) or the power-balance
+  residual (prescribed motion);
+* ``<prefix>_nfev``: right-hand-side evaluations versus rtol with the
+  explicit stability floor;
+* the mode ladder: ``<prefix>_modes_error`` (error versus J),
+  ``<prefix>_modes_time`` (time versus J), ``<prefix>_modes_wp`` (error
+  versus time);
+* ``<prefix>_scaling_rhs``, ``_scaling_setup``, ``_scaling_memory``: one C
+  right-hand side, coefficient setup and memory versus J per order, with
+  fitted exponents.
 
-Diverged runs are drawn (a cross in the band above the axes' error range,
+Diverged runs are drawn (a cross in the band at the top of the axes,
 labelled with their stop time), not dropped; skipped runs are listed in the
 tables and the CSV only (they have no time).
+
+``python -m runtime.cost_plots DIR`` draws the figures again from the
+``cost.json`` and ``cost_scaling.csv`` a ladder wrote into DIR (no run is
+repeated): :func:`report_from_files`.
 """
 from __future__ import annotations
 
@@ -30,23 +40,23 @@ METHOD_COLORS = {"dop853": "tab:blue", "dopri5": "tab:cyan", "scipy-dop853": "ta
 METHOD_LINES = {"dop853": "-", "dopri5": "--", "scipy-dop853": "-.", "scipy-rk45": ":", "radau": "-", "bdf": "--"}
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def _panel(height: float = 2.9):
+    """A one-panel figure at column width (call inside ``figures.style()``)."""
+    from .figures import COLUMN, new_figure
+    return new_figure(COLUMN, height)
 
 
 def _finite(x) -> bool:
     return x is not None and np.isfinite(x) and x > 0
 
 
-def _legend(ax, orders, methods):
+def _legend(fig, orders, methods):
+    """Orders (markers), integrators (lines) and the divergence cross, below the axes."""
     from matplotlib.lines import Line2D
     h = [Line2D([], [], color="k", marker=ORDER_MARKERS[o], ls="none", label=o) for o in orders]
     h += [Line2D([], [], color=METHOD_COLORS.get(m, "k"), ls=METHOD_LINES.get(m, "-"), label=m) for m in methods]
-    h += [Line2D([], [], color="k", marker="x", ls="none", label="diverged (stop time)")]
-    ax.legend(handles=h, fontsize=7, loc="best", ncol=2)
+    h += [Line2D([], [], color="k", marker="x", ls="none", label="diverged")]
+    fig.legend(handles=h, fontsize=6.5, loc="outside lower center", ncol=4)
 
 
 def _wp_panel(ax, runs, attr, title, band_label=None, band=None, clock="wall"):
@@ -61,9 +71,9 @@ def _wp_panel(ax, runs, attr, title, band_label=None, band=None, clock="wall"):
             ax.loglog([r.time(clock) for r in ok], [getattr(r, attr) for r in ok], color=METHOD_COLORS.get(method, "k"),
                       ls=METHOD_LINES.get(method, "-"), marker=ORDER_MARKERS.get(order, "o"), ms=5, lw=1.2,
                       mfc="none" if order == "foac" else None)
-            for r in ok:
-                if r is ok[0] or r is ok[-1]:
-                    ax.annotate(f"{r.config.rtol:.0e}", (r.time(clock), getattr(r, attr)), fontsize=5,
+            for r in ok:       # rtol of the ends of the fast path's line (the others: cost_nfev)
+                if method == "dop853" and (r is ok[0] or r is ok[-1]):
+                    ax.annotate(f"{r.config.rtol:.0e}", (r.time(clock), getattr(r, attr)), fontsize=6,
                                 xytext=(2, 2), textcoords="offset points", color=METHOD_COLORS.get(method, "k"))
         for r in rs:
             if r.status == "diverged" and _finite(r.time(clock)):
@@ -74,54 +84,58 @@ def _wp_panel(ax, runs, attr, title, band_label=None, band=None, clock="wall"):
         if r.status == "diverged":
             div.setdefault(r.config.order, []).append(r.t_stop)
     if div:
-        text = "x (top): diverged, " + "; ".join(
+        text = "x: diverged, " + "; ".join(
             f"{o} ({len(t)} runs) at t = {min(t):.3g}" + (f"-{max(t):.3g}" if max(t) - min(t) > 1e-3 * max(t) else "")
             + " s" for o, t in div.items())
-        ax.text(0.01, 0.99, text, transform=ax.transAxes, fontsize=6, va="top", color="0.2")
+        ax.set_xlabel(f"integration {clock} time [s] (median)\n{text}")
     if band is not None and _finite(band):
         ax.axhspan(ax.get_ylim()[0] if ax.get_ylim()[0] > 0 else band * 1e-3, band, color="0.85", zorder=0)
         ax.axhline(band, color="0.5", lw=0.8, ls=":")
-        ax.annotate(band_label or "shaded: within the reference's uncertainty (one more mode step / rtol/10)",
+        ax.annotate(band_label or "shaded: within the reference's uncertainty",
                     (ax.get_xlim()[0], band), fontsize=6, color="0.4", xytext=(3, -9), textcoords="offset points")
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel(f"integration {clock} time [s] (median)")
-    ax.set_title(title, fontsize=9)
+    if not div:
+        ax.set_xlabel(f"integration {clock} time [s] (median)")
+    ax.set_title(title)
     ax.grid(True, which="major", alpha=0.3)
 
 
-def work_precision(report):
-    plt = _plt()
+def work_precision(report) -> dict:
+    """{suffix: figure} of the tolerance sweep (see the module docstring)."""
+    from .figures import style
     lad = report.ladder
     nx, ny = lad.sweep_modes
     runs = [r for r in report.ladder_runs if (r.config.Nx, r.config.Ny) == (nx, ny)
             and r.config.rtol in lad.rtols and r.config.method in lad.methods]
     conv = report.convergence()
-    fig, axes = plt.subplots(2, 3, figsize=(16, 9.5))
     ck = report.clock
-    _wp_panel(axes[0, 0], runs, "peak_err", f"peak tip deflection error vs reference ({nx}x{ny} modes)",
-              band=conv["peak"]["uncertainty"], clock=ck)
-    _wp_panel(axes[0, 1], runs, "rms_err", f"RMS tip trajectory error vs reference ({nx}x{ny} modes)",
-              band=conv["rms"]["uncertainty"], clock=ck)
-    _wp_panel(axes[1, 0], runs, "peak_err_int", f"peak error vs the same model at rtol {lad.model_ref_rtol:g}"
-              " (integration error)", clock=ck)
-    _wp_panel(axes[1, 1], runs, "rms_err_int", f"RMS error vs the same model at rtol {lad.model_ref_rtol:g}"
-              " (integration error)", clock=ck)
-    for ax in axes[:, :2].ravel():
-        ax.set_ylabel("relative error")
     free = any(np.isfinite(r.energy_drift) for r in runs)
-    _wp_panel(axes[0, 2], runs, "energy_drift" if free else "power_balance",
-              "energy drift while the hub turns freely" if free else "power-balance residual", clock=ck)
-    axes[0, 2].set_ylabel("relative residual")
-    _stability_panel(axes[1, 2], report, runs)
-    _legend(axes[0, 0], [o for o in lad.orders], [m for m in lad.methods])
-    m = report.machine
-    fig.suptitle(f"{report.scene.name}: work-precision, t_end = {report.scene.time.t_end:g} s, "
-                 f"{report.scene.time.n_out} output samples; reference {report.reference.config.label}; "
-                 f"{m['cpu']}, {m['cores']} cores, median of up to {report.repeats} runs "
-                 f"(CPU steal {m.get('steal', float('nan')):.0%}, jobs {report.jobs})", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.96))
-    return fig
+    panels = {
+        "wp_peak": ("peak_err", f"peak tip deflection vs reference ({nx}x{ny})", conv["peak"]["uncertainty"],
+                    "relative error"),
+        "wp_rms": ("rms_err", f"RMS tip history vs reference ({nx}x{ny})", conv["rms"]["uncertainty"],
+                   "relative error"),
+        "wp_peak_int": ("peak_err_int", f"peak vs same model at rtol {lad.model_ref_rtol:g}", None,
+                        "relative error (integration)"),
+        "wp_rms_int": ("rms_err_int", f"RMS vs same model at rtol {lad.model_ref_rtol:g}", None,
+                       "relative error (integration)"),
+        "wp_check": ("energy_drift" if free else "power_balance",
+                     "energy drift, free hub" if free else "power-balance residual", None, "relative residual"),
+    }
+    out = {}
+    for key, (attr, title, band, ylabel) in panels.items():
+        with style():
+            fig, ax = _panel(3.1)
+            _wp_panel(ax, runs, attr, title, band=band, clock=ck)
+            ax.set_ylabel(ylabel)
+            _legend(fig, list(lad.orders), list(lad.methods))
+        out[key] = fig
+    with style():
+        fig, ax = _panel(2.9)
+        _stability_panel(ax, report, runs)
+    out["nfev"] = fig
+    return out
 
 
 def _stability_panel(ax, report, runs):
@@ -143,35 +157,46 @@ def _stability_panel(ax, report, runs):
             if method in ("dop853", "dopri5") and method in lad.methods:
                 floor = stages * t_end * w / radius
                 ax.axhline(floor, color=METHOD_COLORS[method], lw=0.8, ls=":")
-                ax.annotate(f"{method}: ideal stability floor {stages} x t_end x omega_max / {radius:g}",
+                ax.annotate(f"{method} stability floor ({stages} t_end omega_max / {radius:g})",
                             (0.02, floor), xycoords=("axes fraction", "data"), fontsize=6,
                             color=METHOD_COLORS[method], xytext=(0, 2 if method == "dop853" else -8),
                             textcoords="offset points")
     ax.invert_xaxis()
     ax.set_xlabel("rtol")
     ax.set_ylabel("right-hand-side evaluations")
-    ax.set_title(f"{order} {nx}x{ny}: cost vs tolerance (highest mode {w:.4g} rad/s)", fontsize=9)
+    ax.set_title(f"{order} {nx}x{ny}: cost vs rtol (highest mode {w:.4g} rad/s)")
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6.5)
 
 
-def modes_figure(report):
-    plt = _plt()
+def modes_figure(report) -> dict:
+    """{suffix: figure} of the mode ladder (see the module docstring)."""
+    from .figures import style
+    with style():
+        figs = [_panel(3.7) for _ in range(3)]
+        axes = [ax for _, ax in figs]
+        _modes_panels(report, axes)
+    return {"modes_error": figs[0][0], "modes_time": figs[1][0], "modes_wp": figs[2][0]}
+
+
+def _modes_panels(report, axes):
     clock = report.clock
     lad = report.ladder
     runs = [r for r in report.ladder_runs if r.config.method in lad.mode_methods and r.config.rtol in lad.mode_rtols
             and (r.config.Nx, r.config.Ny) in set(map(tuple, lad.modes))]
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5.2))
     conv = report.convergence()
     groups = {}
     for r in runs:
         groups.setdefault((r.config.order, r.config.method, r.config.rtol), []).append(r)
     ls_rtol = {rt: ls for rt, ls in zip(sorted(lad.mode_rtols, reverse=True), ["--", "-", ":", "-."])}
+    from matplotlib.lines import Line2D
+    handles = []
     for (order, method, rtol), rs in sorted(groups.items()):
         rs = sorted(rs, key=lambda r: r.config.J)
         ok = [r for r in rs if r.ok]
         kw = dict(color=METHOD_COLORS.get(method, "k"), marker=ORDER_MARKERS.get(order, "o"),
                   ls=ls_rtol.get(rtol, "-"), ms=5, mfc="none" if order == "foac" else None)
+        handles.append(Line2D([], [], label=f"{order} {method} {rtol:.0e}", **kw))
         e = [(r.config.J, r.peak_err) for r in ok if _finite(r.peak_err)
              and not (r.config.order == "hoc" and r.config.J == report.reference.config.J)]
         if e:
@@ -181,7 +206,7 @@ def modes_figure(report):
             axes[1].loglog(*zip(*w), **kw)
             for r in ok:
                 if np.isfinite(r.h_omega) and r.config.order == "hoc" and rtol == min(lad.mode_rtols):
-                    axes[1].annotate(f"h*w={r.h_omega:.2g}", (r.config.J, r.time(clock)), fontsize=5,
+                    axes[1].annotate(f"h*w={r.h_omega:.2g}", (r.config.J, r.time(clock)), fontsize=6,
                                      xytext=(2, -8), textcoords="offset points", color=kw["color"])
         ew = [(r.time(clock), r.peak_err) for r in ok if _finite(r.time(clock)) and _finite(r.peak_err)]
         if ew:
@@ -197,7 +222,6 @@ def modes_figure(report):
             if r.status == "skipped" and np.isfinite(r.estimate):
                 axes[1].loglog([r.config.J], [r.estimate], color=kw["color"], marker=ORDER_MARKERS.get(order, "o"),
                                mfc="white", ms=6, ls="none", alpha=0.6)
-                axes[1].annotate("skipped (estimate)", (r.config.J, r.estimate), fontsize=5, alpha=0.7)
     div = sorted({(r.config.order, round(r.t_stop, 2)) for r in runs if r.status == "diverged"})
     if div:
         orders_div = sorted({o for o, _ in div})
@@ -212,66 +236,136 @@ def modes_figure(report):
         axes[0].semilogy([Jref], [dm], marker="*", ms=11, color="k", ls="none",
                          label=f"reference {report.reference.config.modes} vs {up.modes}")
     axes[0].axvline(Jref, color="0.6", lw=0.8, ls="--")
-    axes[0].annotate("reference modes: errors here are integration errors only", (Jref, axes[0].get_ylim()[0]),
+    axes[0].annotate("reference modes", (Jref, axes[0].get_ylim()[0]),
                      fontsize=6, color="0.4", rotation=90, xytext=(-9, 3), textcoords="offset points")
     for ax in (axes[0], axes[2]):
         if _finite(unc):
             ax.axhline(unc, color="0.5", lw=0.8, ls=":")
-            ax.annotate("reference uncertainty (one more mode step / rtol/10)", (ax.get_xlim()[0], unc),
+            ax.annotate("reference uncertainty", (ax.get_xlim()[0], unc),
                         fontsize=6, color="0.4", xytext=(3, 3), textcoords="offset points")
     axes[0].set_xlabel("J = Nx Ny")
-    axes[0].set_ylabel("peak tip deflection error vs reference")
-    axes[0].set_title("mode truncation: error vs modes", fontsize=9)
-    axes[0].legend(fontsize=6, ncol=2)
+    axes[0].set_ylabel("peak error vs reference")
+    axes[0].set_title("mode truncation: error vs modes")
+    handles += [Line2D([], [], color="k", marker="x", ls="none", label="diverged"),
+                Line2D([], [], color="k", marker="o", mfc="white", ls="none", alpha=0.6,
+                       label="skipped (estimated time)")]
+    star = [h for h in axes[0].get_legend_handles_labels()[0] if h.get_marker() == "*"]
+    from matplotlib.ticker import NullFormatter, ScalarFormatter
+    Js = sorted({r.config.J for r in runs})
+    for ax in axes:
+        ax.figure.legend(handles=handles + (star if ax is axes[0] else []), fontsize=6, ncol=2,
+                         loc="outside lower center")
+        if ax is not axes[2] and Js:            # J axes: ticks at the mode counts of the ladder
+            ax.set_xticks(Js)
+            ax.xaxis.set_major_formatter(ScalarFormatter())
+            ax.xaxis.set_minor_formatter(NullFormatter())
     axes[1].set_xlabel("J = Nx Ny")
     axes[1].set_ylabel(f"integration {clock} time [s]")
-    axes[1].set_title("cost vs modes (h*w: mean step x highest mode; >1 = stability-limited)", fontsize=9)
+    axes[1].set_title("cost vs modes (h*w > 1: stability-limited)")
     axes[2].set_xlabel(f"integration {clock} time [s]")
-    axes[2].set_ylabel("peak tip deflection error vs reference")
-    axes[2].set_title("work-precision across modes (labels: modes)", fontsize=9)
+    axes[2].set_ylabel("peak error vs reference")
+    axes[2].set_title("error vs time across modes (labels: modes)")
     for ax in axes:
         ax.grid(True, which="major", alpha=0.3)
-    fig.suptitle(f"{report.scene.name}: mode ladder; reference {report.reference.config.label}", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.94))
-    return fig
 
 
-def scaling_figure(scaling):
-    plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.6))
-    for order in dict.fromkeys(r["order"] for r in scaling.rows):
-        rs = sorted([r for r in scaling.rows if r["order"] == order], key=lambda r: r["J"])
-        J = [r["J"] for r in rs]
-        ex = scaling.exponents.get(order, {})
-        for ax, key, scale in zip(axes, ("rhs_time", "setup_time", "coef_bytes"), (1e6, 1e3, 1 / 1024)):
-            p = ex.get(key)
-            ax.loglog(J, [r[key] * scale for r in rs], marker=ORDER_MARKERS.get(order, "o"),
-                      label=f"{order}" + (f" (~J^{p:.2f})" if p is not None else ""))
-    titles = ("one C right-hand side [us]", "coefficient-array setup (build_model, caches cleared) [ms]",
-              "coefficient-array memory [KiB]")
-    for ax, t in zip(axes, titles):
-        ax.set_xlabel("J = Nx Ny")
-        ax.set_title(t, fontsize=9)
-        ax.grid(True, which="major", alpha=0.3)
-        ax.legend(fontsize=7)
-    fig.suptitle(f"cost scaling versus J ({scaling.motion} hub motion; one compiled kernel per order serves every J, "
-                 "so compile time does not depend on J)", fontsize=10)
-    fig.tight_layout(rect=(0, 0, 1, 0.92))
-    return fig
+def scaling_figure(scaling) -> dict:
+    """{suffix: figure}: rhs time, coefficient setup time and memory versus J per order."""
+    from .figures import style
+    titles = {"scaling_rhs": ("rhs_time", 1e6, "one C right-hand side [us]"),
+              "scaling_setup": ("setup_time", 1e3, "coefficient setup (caches cleared) [ms]"),
+              "scaling_memory": ("coef_bytes", 1 / 1024, "coefficient memory [KiB]")}
+    out = {}
+    for name, (key, scale, title) in titles.items():
+        with style():
+            fig, ax = _panel(2.6)
+            for order in dict.fromkeys(r["order"] for r in scaling.rows):
+                rs = sorted([r for r in scaling.rows if r["order"] == order], key=lambda r: r["J"])
+                p = scaling.exponents.get(order, {}).get(key)
+                ax.loglog([r["J"] for r in rs], [r[key] * scale for r in rs], marker=ORDER_MARKERS.get(order, "o"),
+                          label=f"{order}" + (f" (~J^{p:.2f})" if p is not None else ""))
+            ax.set_xlabel("J = Nx Ny")
+            ax.set_title(title)
+            ax.grid(True, which="major", alpha=0.3)
+            ax.legend(fontsize=6.5)
+        out[name] = fig
+    return out
 
 
-def write_figures(report, out_dir, prefix: str = "cost") -> list[Path]:
-    from .files import save_figure
-    plt = _plt()
+def write_figures(report, out_dir, prefix: str = "cost", fmt: str | None = None, dpi: int | None = None) -> list[Path]:
+    """Every figure of the module docstring into ``out_dir``; format and dpi from
+    the scene's [output] unless given."""
+    from .figures import figure_bytes
+    from .files import write_bytes
+    o = getattr(report.scene, "output", None)
+    fmt = fmt or getattr(o, "format", "png")
+    dpi = dpi or getattr(o, "dpi", 300)
     out = Path(out_dir)
-    files = []
-    for name, make in (("work_precision", lambda: work_precision(report)), ("modes", lambda: modes_figure(report)),
-                       ("scaling", (lambda: scaling_figure(report.scaling)) if report.scaling else None)):
-        if make is None:
-            continue
-        fig = make()
-        try:
-            files.append(save_figure(fig, out / f"{prefix}_{name}.png", dpi=110))
-        finally:
-            plt.close(fig)
-    return files
+    figs = {**work_precision(report), **modes_figure(report)}
+    if report.scaling:
+        figs.update(scaling_figure(report.scaling))
+    return [write_bytes(out / f"{prefix}_{name}.{fmt}", figure_bytes(fig, fmt, dpi)) for name, fig in figs.items()]
+
+
+# ---------------------------------------------------------------------------
+# The figures again from a written ladder
+# ---------------------------------------------------------------------------
+
+
+def report_from_files(folder):
+    """A report-like object from the ``cost.json`` (and ``cost_scaling.csv``) of a
+    ladder written earlier, enough to draw its figures; no run is repeated."""
+    import json
+    import math
+    from types import SimpleNamespace
+
+    from .cost_report import CostReport, Scaling
+    from .ladder import Config, Ladder, Run
+
+    folder = Path(folder)
+    data = json.loads((folder / "cost.json").read_text())
+
+    def num(x):
+        return float("nan") if x is None else x
+
+    runs = []
+    for row in data["runs"]:
+        cfg = Config(row["order"], int(row["Nx"]), int(row["Ny"]), row["method"], float(row["rtol"]))
+        r = Run(cfg, role=row["role"], status=row["status"], message=row.get("message") or "")
+        for k in ("t_stop", "wall", "cpu", "total_time", "cpu_share", "estimate", "peak", "t_peak", "h_omega",
+                  "energy_drift", "power_balance", "peak_err", "rms_err", "peak_err_int", "rms_err_int"):
+            setattr(r, k, num(row.get(k)))
+        r.nfev, r.nstep = int(row.get("nfev") or 0), int(row.get("nstep") or 0)
+        n = int(row.get("repeats") or 0)
+        r.walls = (r.wall,) * n if math.isfinite(r.wall) else ()
+        runs.append(r)
+    lad = {k: v for k, v in data["ladder"].items() if k in Ladder.__dataclass_fields__}
+    for k, v in lad.items():
+        if isinstance(v, list):
+            lad[k] = tuple(tuple(x) if isinstance(x, list) else x for x in v)
+    scene = SimpleNamespace(name=data["scene"], time=SimpleNamespace(t_end=data["t_end"], n_out=data["n_out"]),
+                            output=SimpleNamespace(format="png", dpi=300))
+    rep = CostReport(scene, Ladder(**lad), runs, int(data.get("repeats") or 1), int(data.get("jobs") or 1),
+                     data.get("machine") or {}, clock=data.get("clock") or "wall")
+    rep.omega_max = data.get("omega_max") or {}
+    sc = data.get("scaling")
+    if sc:
+        rep.scaling = Scaling(sc["motion"], sc["rows"], sc["exponents"])
+    return rep
+
+
+def main(argv=None) -> int:
+    """``python -m runtime.cost_plots DIR [DIR ...]``: the figures of each ladder folder again."""
+    import sys
+    folders = list(sys.argv[1:] if argv is None else argv)
+    if not folders:
+        print("usage: python -m runtime.cost_plots COST_DIR [COST_DIR ...]", file=sys.stderr)
+        return 2
+    for d in folders:
+        for p in write_figures(report_from_files(d), d):
+            print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
