@@ -12,7 +12,8 @@ written by :func:`figure_bytes`:
   ``DEFAULT_DPI``), ``svg`` or ``pdf`` (vector, text as paths / embedded
   TrueType);
 * the bytes depend only on what is drawn: no date or software version goes
-  into the file (PNG ``Software``, SVG ``Date``, PDF ``CreationDate``), and
+  into the file (PNG ``Software``, SVG ``Date`` and ``Creator``, PDF ``CreationDate``,
+  ``Creator`` and ``Producer``), and
   the SVG element ids come from a fixed salt, so the same result gives the
   same file.
 """
@@ -45,7 +46,8 @@ STYLE = {
     "savefig.bbox": None,
 }
 
-_METADATA = {"png": {"Software": None}, "svg": {"Date": None}, "pdf": {"CreationDate": None}}
+_METADATA = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None},
+             "pdf": {"CreationDate": None, "Creator": None, "Producer": None}}
 
 
 @contextlib.contextmanager

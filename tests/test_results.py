@@ -123,6 +123,30 @@ def test_same_scene_same_bytes_on_a_busy_machine(tmp_path):
     assert differ == ["timing.json"]
 
 
+@pytest.mark.parametrize("fmt,magic", [("png", b"\x89PNG"), ("svg", b"<?xml"), ("pdf", b"%PDF")])
+def test_figures_are_the_same_bytes_in_every_format(tmp_path, fmt, magic):
+    """[output] format = png | svg | pdf: the figures of the same result written
+    twice are the same bytes (no date, no software version, fixed SVG ids)."""
+    from runtime.output import write_result
+    res = S.simulate(_small("torque5_hoc.toml", **{"output.format": fmt, "output.dpi": 100, "time.t_end": 2.2}))
+    written = [write_result(res, tmp_path / k, csv=False) for k in ("a", "b")]
+    figures = sorted(n for n in written[0] if n.endswith("." + fmt))
+    assert figures == sorted(f"{n}.{fmt}" for n in ("tip", "energy", "free_phase")) and written[0] == written[1]
+    for name in figures:
+        a, b = ((tmp_path / k / name).read_bytes() for k in ("a", "b"))
+        assert a == b and a.startswith(magic), name
+        assert b"CreationDate" not in a and b"<dc:date>" not in a and b"Matplotlib v" not in a
+    assert load_scene(tmp_path / "a" / "scene.toml").output.format == fmt
+
+
+def test_output_format_and_dpi_are_validated():
+    with pytest.raises(runtime.SceneError, match=r"output.format = \"jpg\" is not a known figure format"):
+        _small(**{"output.format": "jpg"})
+    with pytest.raises(runtime.SceneError, match="output.dpi = 10 is out of range"):
+        _small(**{"output.dpi": 10})
+    assert "format" not in _small().to_dict()["output"]          # defaults are not written out
+
+
 # ---------------------------------------------------------------------------
 # tables
 

@@ -159,7 +159,8 @@ def test_thick_plate_implicit_path_has_no_step_collapse_and_explicit_says_it_is_
     explicit = simulate(thick)
     assert explicit.status == "ok"
     assert explicit.diagnostics["stiffness"]["stability_limited"]
-    assert "implicit" in explicit.diagnostics["stiffness"]["message"]
+    msg = explicit.diagnostics["stiffness"]["message"]
+    assert "stability limit" in msg and "radau/bdf" in msg and "may be cheaper" not in msg   # says, never guesses
     implicit = simulate(dataclasses.replace(thick, integrator=dataclasses.replace(
         thick.integrator, method="bdf", rtol=1e-6, atol=1e-9)))
     assert implicit.status == "ok"
