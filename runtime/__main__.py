@@ -319,51 +319,8 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from .compare import compare_scenes, write_comparison
-    from .resources import example_path
-
-    changes = parse_assignments(args.changes)
-    paths = list(args.scenes)
-    for name in args.examples:
-        try:
-            paths.append(example_path(name))
-        except KeyError:
-            raise UsageError(f"--example {name!r} is not a shipped scene; `rotplate examples` lists them") from None
-    if len(paths) < 2:
-        raise UsageError("`compare` needs at least two time scenes (files or --example NAME)")
-    scenes = [load_scene(p, kind="time", command="`compare`", changes=changes) for p in paths]
-    default = Path("out") / ("compare_" + "_".join(sc.name for sc in scenes))[:200]
-    if args.out is not None:
-        out, what = Path(args.out), f"--out {args.out}"
-    else:
-        out, what = default, f"default output folder {default}"
-    why = output_problem(out)
-    if why:
-        raise UsageError(f"{what} {why}")
-    _ready_cache()
-    from .simulate import simulate
-    flag = StopFlag()
-    with stop_requests(flag):
-        results = []
-        for sc in scenes:
-            results.append(simulate(sc, stop=flag))
-            if flag:
-                break
-        cmp = compare_scenes(scenes[:len(results)], results)
-        files = write_comparison(cmp, out, title=args.title, stop=flag)
-    for res in results:
-        peak, t_peak = res.peak_tip
-        where = "|w(a, b/2)|" if res.scene.body.structure == "plate" else "|w(L)|"
-        print(f"{res.scene.name}: {res.status}" + (f" - {res.message}" if res.message else ""))
-        print(f"  model {res.scene.order}, {res.scene.modes.Nx}x{res.scene.modes.Ny} modes; "
-              f"peak {where} = {peak:.5g} m at t = {t_peak:.4g} s")
-        for w in res.warnings:
-            print(f"  {w}")
-    for d in cmp.differences():
-        print(f"{d['scene']} against {d['against']}: peak ratio {d['peak_ratio']:.4g}, largest tip difference "
-              f"{d['max_tip_difference_m']:.3g} m over t in [0, {d['common_interval_s'][1]:.4g}] s")
-    print(f"wrote {len(files)} files to {out}")
-    return exit_status(flag.signum) if flag else 0
+    from .compare import cli_compare
+    return cli_compare(args)
 
 
 def cmd_paper(args) -> int:

@@ -343,18 +343,86 @@ def write_doc_figures(out_dir="docs/figures", scenes_dir="scenes") -> list[Path]
     return paths
 
 
+def cli_compare(args) -> int:
+    """``rotplate compare SCENE ... [--example NAME ...] [--set K=V ...] [--out DIR] [--title T]``:
+    ``args`` has ``scenes`` (paths), ``examples`` (names), ``changes`` (``--set``
+    texts, applied to every scene), ``out`` and ``title``.  Checks every scene
+    and the output folder before any work (UsageError / SceneError), runs the
+    scenes, writes the comparison as one set, prints the runs and the
+    differences.  Returns the exit status (128 + N after a stop signal)."""
+    from .cache import cache_dir
+    from .errors import UsageError
+    from .outdir import output_problem
+    from .resources import example_path
+    from .scene import load_scene, parse_assignments
+    from .signals import StopFlag, exit_status, stop_requests
+
+    changes = parse_assignments(list(args.changes or []))
+    paths = list(args.scenes or [])
+    for name in args.examples or []:
+        try:
+            paths.append(example_path(name))
+        except KeyError:
+            raise UsageError(f"--example {name!r} is not a shipped scene; `rotplate examples` lists them") from None
+    if len(paths) < 2:
+        raise UsageError("`compare` needs at least two time scenes (files or --example NAME)")
+    scenes = [load_scene(p, kind="time", command="`compare`", changes=changes) for p in paths]
+    default = Path("out") / ("compare_" + "_".join(sc.name for sc in scenes))[:200]
+    out, what = (Path(args.out), f"--out {args.out}") if args.out is not None else \
+        (default, f"default output folder {default}")
+    why = output_problem(out)
+    if why:
+        raise UsageError(f"{what} {why}")
+    cache_dir()
+    flag = StopFlag()
+    with stop_requests(flag):
+        results = []
+        for sc in scenes:
+            results.append(simulate(sc, stop=flag))
+            if flag:
+                break
+        cmp = compare_scenes(scenes[:len(results)], results)
+        files = write_comparison(cmp, out, title=getattr(args, "title", None), stop=flag)
+    for res in results:
+        peak, t_peak = res.peak_tip
+        where = "|w(a, b/2)|" if res.scene.body.structure == "plate" else "|w(L)|"
+        print(f"{res.scene.name}: {res.status}" + (f" - {res.message}" if res.message else ""))
+        print(f"  model {res.scene.order}, {res.scene.modes.Nx}x{res.scene.modes.Ny} modes; "
+              f"peak {where} = {peak:.5g} m at t = {t_peak:.4g} s")
+        for w in res.warnings:
+            print(f"  {w}")
+    for d in cmp.differences():
+        print(f"{d['scene']} against {d['against']}: peak ratio {d['peak_ratio']:.4g}, largest tip difference "
+              f"{d['max_tip_difference_m']:.3g} m over t in [0, {d['common_interval_s'][1]:.4g}] s")
+    print(f"wrote {len(files)} files to {out}")
+    return exit_status(flag.signum) if flag else 0
+
+
 def main(argv=None) -> int:
     """``python -m runtime.compare FIGURE_DIR`` (the figures of docs/beam.md), or the
     arguments of ``rotplate compare`` (``python -m runtime.compare A.toml B.toml ...``)."""
+    import argparse
     import sys
+
+    from .errors import SceneError, UsageError
+    from .scene import cli_error_exit
 
     args = list(sys.argv[1:] if argv is None else argv)
     if len(args) == 1 and not args[0].endswith(".toml"):
         for p in write_doc_figures(args[0]):
             print(p)
         return 0
-    from .__main__ import main as cli
-    return cli(["compare", *args])
+    ap = argparse.ArgumentParser(prog="python -m runtime.compare", description="time scenes overlaid "
+                                 "(the same as `rotplate compare`)")
+    ap.add_argument("scenes", nargs="*")
+    ap.add_argument("--example", dest="examples", action="append", default=[])
+    ap.add_argument("--set", dest="changes", action="append", default=[])
+    ap.add_argument("--out")
+    ap.add_argument("--title")
+    try:
+        return cli_compare(ap.parse_args(args))
+    except (SceneError, UsageError) as err:
+        return cli_error_exit(err)
 
 
 if __name__ == "__main__":

@@ -24,9 +24,9 @@ Diverged runs are drawn (a cross in the band at the top of the axes,
 labelled with their stop time), not dropped; skipped runs are listed in the
 tables and the CSV only (they have no time).
 
-``python -m runtime.cost_plots DIR`` draws the figures again from the
-``cost.json`` and ``cost_scaling.csv`` a ladder wrote into DIR (no run is
-repeated): :func:`report_from_files`.
+``python -m runtime.cost_report DIR`` draws the figures again from the
+``cost.json`` a ladder wrote into DIR (no run is repeated):
+:meth:`runtime.cost_report.CostReport.from_files`.
 """
 from __future__ import annotations
 
@@ -305,67 +305,3 @@ def write_figures(report, out_dir, prefix: str = "cost", fmt: str | None = None,
     if report.scaling:
         figs.update(scaling_figure(report.scaling))
     return [write_bytes(out / f"{prefix}_{name}.{fmt}", figure_bytes(fig, fmt, dpi)) for name, fig in figs.items()]
-
-
-# ---------------------------------------------------------------------------
-# The figures again from a written ladder
-# ---------------------------------------------------------------------------
-
-
-def report_from_files(folder):
-    """A report-like object from the ``cost.json`` (and ``cost_scaling.csv``) of a
-    ladder written earlier, enough to draw its figures; no run is repeated."""
-    import json
-    import math
-    from types import SimpleNamespace
-
-    from .cost_report import CostReport, Scaling
-    from .ladder import Config, Ladder, Run
-
-    folder = Path(folder)
-    data = json.loads((folder / "cost.json").read_text())
-
-    def num(x):
-        return float("nan") if x is None else x
-
-    runs = []
-    for row in data["runs"]:
-        cfg = Config(row["order"], int(row["Nx"]), int(row["Ny"]), row["method"], float(row["rtol"]))
-        r = Run(cfg, role=row["role"], status=row["status"], message=row.get("message") or "")
-        for k in ("t_stop", "wall", "cpu", "total_time", "cpu_share", "estimate", "peak", "t_peak", "h_omega",
-                  "energy_drift", "power_balance", "peak_err", "rms_err", "peak_err_int", "rms_err_int"):
-            setattr(r, k, num(row.get(k)))
-        r.nfev, r.nstep = int(row.get("nfev") or 0), int(row.get("nstep") or 0)
-        n = int(row.get("repeats") or 0)
-        r.walls = (r.wall,) * n if math.isfinite(r.wall) else ()
-        runs.append(r)
-    lad = {k: v for k, v in data["ladder"].items() if k in Ladder.__dataclass_fields__}
-    for k, v in lad.items():
-        if isinstance(v, list):
-            lad[k] = tuple(tuple(x) if isinstance(x, list) else x for x in v)
-    scene = SimpleNamespace(name=data["scene"], time=SimpleNamespace(t_end=data["t_end"], n_out=data["n_out"]),
-                            output=SimpleNamespace(format="png", dpi=300))
-    rep = CostReport(scene, Ladder(**lad), runs, int(data.get("repeats") or 1), int(data.get("jobs") or 1),
-                     data.get("machine") or {}, clock=data.get("clock") or "wall")
-    rep.omega_max = data.get("omega_max") or {}
-    sc = data.get("scaling")
-    if sc:
-        rep.scaling = Scaling(sc["motion"], sc["rows"], sc["exponents"])
-    return rep
-
-
-def main(argv=None) -> int:
-    """``python -m runtime.cost_plots DIR [DIR ...]``: the figures of each ladder folder again."""
-    import sys
-    folders = list(sys.argv[1:] if argv is None else argv)
-    if not folders:
-        print("usage: python -m runtime.cost_plots COST_DIR [COST_DIR ...]", file=sys.stderr)
-        return 2
-    for d in folders:
-        for p in write_figures(report_from_files(d), d):
-            print(p)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -320,6 +320,44 @@ class CostReport:
                          f"(with fewer modes {_g(c['smallest_error_fewer_modes'])})")
         return "\n".join(lines)
 
+    @classmethod
+    def from_files(cls, folder) -> "CostReport":
+        """The report of a ladder written earlier (its ``cost.json``), enough to
+        draw its figures and tables again; no run is repeated (the tip
+        histories are not stored, so errors are the stored ones)."""
+        import json
+        from types import SimpleNamespace
+        folder = Path(folder)
+        data = json.loads((folder / "cost.json").read_text())
+
+        def num(x):
+            return float("nan") if x is None else x
+
+        runs = []
+        for row in data["runs"]:
+            cfg = Config(row["order"], int(row["Nx"]), int(row["Ny"]), row["method"], float(row["rtol"]))
+            r = Run(cfg, role=row["role"], status=row["status"], message=row.get("message") or "")
+            for k in ("t_stop", "wall", "cpu", "total_time", "cpu_share", "estimate", "peak", "t_peak", "h_omega",
+                      "energy_drift", "power_balance", "peak_err", "rms_err", "peak_err_int", "rms_err_int"):
+                setattr(r, k, num(row.get(k)))
+            r.nfev, r.nstep = int(row.get("nfev") or 0), int(row.get("nstep") or 0)
+            n = int(row.get("repeats") or 0)
+            r.walls = (r.wall,) * n if math.isfinite(r.wall) else ()
+            runs.append(r)
+        lad = {k: v for k, v in data["ladder"].items() if k in Ladder.__dataclass_fields__}
+        for k, v in lad.items():
+            if isinstance(v, list):
+                lad[k] = tuple(tuple(x) if isinstance(x, list) else x for x in v)
+        scene = SimpleNamespace(name=data["scene"], time=SimpleNamespace(t_end=data["t_end"], n_out=data["n_out"]),
+                                output=SimpleNamespace(format="png", dpi=300))
+        rep = cls(scene, Ladder(**lad), runs, int(data.get("repeats") or 1), int(data.get("jobs") or 1),
+                  data.get("machine") or {}, clock=data.get("clock") or "wall")
+        rep.omega_max = data.get("omega_max") or {}
+        sc = data.get("scaling")
+        if sc:
+            rep.scaling = Scaling(sc["motion"], sc["rows"], sc["exponents"])
+        return rep
+
     def write(self, out_dir, prefix: str = "cost", plots: bool = True) -> list[Path]:
         """The scene, a summary with provenance, CSV, JSON and figures, as one set
         (``runtime.outdir``); returns the paths."""
@@ -456,3 +494,23 @@ def measured_method_costs(scene: Scene, cost_json) -> str | None:
     if np.isfinite(share) and share < MIN_CPU_SHARE:
         text += f" (but it ran with a median CPU share of {share:.2f}: the times are not reliable)"
     return text
+
+
+def main(argv=None) -> int:
+    """``python -m runtime.cost_report DIR [DIR ...]``: the figures of each ladder
+    folder drawn again from its ``cost.json`` (:meth:`CostReport.from_files`)."""
+    import sys
+
+    from . import cost_plots
+    folders = list(sys.argv[1:] if argv is None else argv)
+    if not folders:
+        print("usage: python -m runtime.cost_report COST_DIR [COST_DIR ...]", file=sys.stderr)
+        return 2
+    for d in folders:
+        for p in cost_plots.write_figures(CostReport.from_files(d), d):
+            print(p)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

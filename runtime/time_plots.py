@@ -157,7 +157,8 @@ def free_phase_figure(res, free_from: float, width: float = COLUMN):
         ax.plot(t, U, label="U (strain)", **LINES[1])
         ax.plot(t, E, label="T + U", color="k", lw=1.4)
         ax.set_ylabel("energy [J]")
-        ax.set_ylim(bottom=min(0.0, float(np.min(U))), top=1.15 * float(np.max(E)) if E.size else None)
+        if E.size and np.max(E) > 0:
+            ax.set_ylim(bottom=min(0.0, float(np.min(U))), top=1.15 * float(np.max(E)))
         ax.legend(loc="upper right", ncol=3, fontsize=6.5)
         ax.set_title(f"free rotation after t = {free_from:g} s: T + U = {E[0]:.4g} J" if E.size else "free rotation")
         if E.size:

@@ -137,7 +137,8 @@ def test_advice_meets_its_tolerance_when_rerun(report, scene):
 def test_write_csv_json_figures(report, tmp_path):
     files = report.write(tmp_path)
     names = {p.name for p in files}
-    assert {"cost.csv", "cost.json", "cost_work_precision.png", "cost_modes.png"} <= names
+    assert {"cost.csv", "cost.json", "cost_wp_peak.png", "cost_wp_peak_int.png", "cost_nfev.png",
+            "cost_modes_error.png", "cost_modes_time.png"} <= names
     import pandas as pd
     table = pd.read_csv(tmp_path / "cost.csv")                 # no options: one header line
     assert list(table.columns) == list(C.CSV_COLUMNS) and len(table) == len(report.runs)
@@ -149,6 +150,13 @@ def test_write_csv_json_figures(report, tmp_path):
     for p in files:
         if p.suffix == ".png":
             assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # drawn again from the written cost.json alone: the same figures
+    again = C.CostReport.from_files(tmp_path)
+    assert len(again.runs) == len(report.runs) and again.reference.config == report.reference.config
+    from runtime import cost_plots
+    (tmp_path / "again").mkdir()
+    redrawn = cost_plots.write_figures(again, tmp_path / "again")
+    assert sorted(p.name for p in redrawn) == sorted(n for n in names if n.endswith(".png"))
 
 
 def test_budget_skips_and_prunes_the_chain(scene):
