@@ -64,6 +64,18 @@ def test_power_balance_does_not_depend_on_the_output_grid(name):
     assert old > 1e4 * a
 
 
+def test_damped_balance_does_not_depend_on_the_output_grid():
+    """Structural damping: the dissipated energy D is integrated with the motion as
+    well, so E - E(0) = W - D holds to the same residual on a coarse and a fine grid."""
+    runs = [S.simulate(_scene("torque5_tip_damped_hoc", **{"time.t_end": 2.5, "time.n_out": n}))
+            for n in (26, 2501)]
+    for r in runs:
+        assert r.dissipated is not None and r.checks["power_balance"]["passed"]
+        assert r.checks["power_balance"]["value"] < 1e-10 and "2 R" in r.checks["power_balance"]["message"]
+    coarse, fine = runs
+    assert coarse.dissipated[-1] == pytest.approx(fine.dissipated[-1], rel=1e-12) and coarse.dissipated[-1] > 0
+
+
 def test_a_wrong_work_integral_fails_the_check():
     """The check is sharp: a work 1 % off, a work of the wrong sign, and the
     old grid quadrature on a coarse grid of the 60 N m pulse all fail it."""
