@@ -332,9 +332,11 @@ def cmd_paper(args) -> int:
     if args.docs:
         docs = Path(args.docs)
         figs = docs.parent / "figures" / "paper"
-        why = path_problem(docs) or output_problem(figs)
-        if why or docs.is_dir():
-            raise UsageError(f"--docs {args.docs} {why or 'is a directory: give a Markdown file name'}")
+        if docs.is_dir():
+            raise UsageError(f"--docs {args.docs} is a directory: give a Markdown file name")
+        why = path_problem(docs.parent if str(docs.parent) else Path(".")) or output_problem(figs)
+        if why:
+            raise UsageError(f"--docs {args.docs}: {why}")
     _ready_cache()
     return cli_paper(args, out)
 

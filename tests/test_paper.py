@@ -116,6 +116,20 @@ def test_report_files_and_numbers_on_disk(report, tmp_path):
         assert n.startswith("figures/paper/") and (tmp_path / "docs" / n).exists()
 
 
+def test_paper_command_writes_the_report_and_replaces_its_docs_copy(tmp_path):
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "paper.md").write_text("an older report\n")
+    p = _cli("paper", "--quick", "--jobs", "1", "--format", "svg", "--out", str(tmp_path / "o"),
+             "--docs", str(docs / "paper.md"))
+    assert p.returncode == 0, p.stderr
+    assert "comparisons agree" in p.stdout and "does not agree" not in p.stdout
+    md = (docs / "paper.md").read_text()
+    assert md.startswith("# Fang & Zhang 2016") and "figures/paper/fig6.svg" in md
+    assert (docs / "figures" / "paper" / "fig6.svg").read_bytes().startswith(b"<?xml")
+    assert (tmp_path / "o" / "report.md").exists() and "rotplate paper --quick" in md
+
+
 def test_paper_command_checks_its_output_before_any_work(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
