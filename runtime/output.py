@@ -31,7 +31,7 @@ import zipfile
 import numpy as np
 
 from .outdir import ResultDir
-from .result import SERIES, Result, dumps
+from .result import Result, dumps
 from .signals import StopFlag, stop_requests
 
 __all__ = ["write_result", "result_files", "write_files", "npz_bytes", "csv_text"]

@@ -144,7 +144,7 @@ class PaperReport:
                                                          if m.get("commit") else "")
                + ", " + ", ".join(f"{k} {v}" for k, v in m["software"].items()),
                "", f"**{ok} of {len(judged)} comparisons agree** with the criterion stated in their row"
-               + (f"; disagreements: " + "; ".join(f"{r.section} {r.item}" for r in self.disagreements)
+               + ("; disagreements: " + "; ".join(f"{r.section} {r.item}" for r in self.disagreements)
                   if self.disagreements else "") + ".", "",
                "Criteria: printed digits agree when rotplate's value rounds to them; \"about\" (约为) "
                f"deflections within {ABOUT_REL:.0%}; spins read off Fig. 6 within {ABOUT_GAMMA:g}; "
@@ -359,7 +359,7 @@ def _quote(q: PV.Quote) -> str:
 def _quick_note(runs, names, quick) -> list[str]:
     if not quick:
         return []
-    return [f"Quick mode: " + ", ".join(f"`{n}` to t = {runs[n].scene.time.t_end:g} s" for n in names) + "."]
+    return ["Quick mode: " + ", ".join(f"`{n}` to t = {runs[n].scene.time.t_end:g} s" for n in names) + "."]
 
 
 def _settings(runs, modal, quick) -> Section:

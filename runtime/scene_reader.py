@@ -246,8 +246,8 @@ def _read_extensions(d: dict, source: str, modal_plate=None, modal: bool = False
     if modal and modal_plate is None:
         for sec in (tip_s, damping_s):
             if sec.present:
-                raise SceneError(f"needs a dimensional [plate] in a modal scene (the mass ratio and the "
-                                 f"time scale T* come from it)", field=sec.name, source=source)
+                raise SceneError("needs a dimensional [plate] in a modal scene (the mass ratio and the "
+                                 "time scale T* come from it)", field=sec.name, source=source)
     return XT.read_tip(tip_s), XT.read_damping(damping_s)
 
 
