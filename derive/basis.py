@@ -1,4 +1,4 @@
-"""Exact polynomial assumed-mode bases (SPEC section 1, eqs. 4-6).
+"""Exact polynomial assumed-mode bases (docs/physics.md section 1, paper eqs. 4-6).
 
 The plate's assumed modes are separable, ``psi_j(xi, zeta) = X_r(xi) Y_s(zeta)``
 on the unit square (``xi = x/a``, ``zeta = y/b``), with the clamped-edge

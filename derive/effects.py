@@ -1,4 +1,4 @@
-"""Physical effects and model orders (SPEC section 2).
+"""Physical effects and model orders (docs/physics.md section 2).
 
 Every monomial of the kinetic energy density ``rho h r'.r'/2`` and of the strain
 energy density is a product of field factors (``w``, ``w_t``, ``u_c``,

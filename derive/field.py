@@ -1,4 +1,4 @@
-"""Displacement fields and energy densities (SPEC section 1, eqs. 1-3, 7-9).
+"""Displacement fields and energy densities (docs/physics.md section 1, paper eqs. 1-3, 7-9).
 
 Two levels:
 
@@ -150,13 +150,13 @@ class Structure:
 def rotating_frame_velocity(position: sp.Matrix, rates: sp.Matrix, axis=(0, 1, 0)) -> sp.Matrix:
     """Inertial velocity in rotating axes, ``r' = dr/dt + omega x r``, with the
     hub spinning about ``axis`` (in body axes): the y axis (``omega = Omega j``,
-    SPEC eq. 7) unless a setting angle tilts it to ``(0, cos beta, sin beta)``."""
+    paper eq. 7) unless a setting angle tilts it to ``(0, cos beta, sin beta)``."""
     omega = Omega * sp.Matrix(axis)
     return rates + omega.cross(position)
 
 
 def plate() -> Structure:
-    """The rotating cantilever thin plate of SPEC section 1."""
+    """The rotating cantilever thin plate of docs/physics.md section 1."""
     w, w_t = sp.symbols("w w_t")
     u_c, u_c_t, v_c, v_c_t = sp.symbols("u_c u_c_t v_c v_c_t")
     w_xx, w_yy, w_xy = sp.symbols("w_xx w_yy w_xy")
