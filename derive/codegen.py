@@ -25,6 +25,8 @@ from pathlib import Path
 
 import jinja2
 
+from . import quadrature as Q
+
 TEMPLATES = Path(__file__).with_name("templates")
 
 #: C names of the function arguments for each generalized-coordinate vector.
@@ -66,6 +68,11 @@ class _Body:
     temps: dict = field(default_factory=dict)      # name -> size expr
     lines: list = field(default_factory=list)
     fields: set = field(default_factory=set)       # struct arrays the code reads
+    cost: list = field(default_factory=list)       # FMA-count terms (Python expressions)
+    tabs: tuple = ()                               # (quadrature scheme only)
+
+    def finish(self):
+        pass
 
     def tensor(self, name):
         return self.data["tensors"][name]
@@ -102,6 +109,7 @@ class _Body:
         name = f"p_{tname}_{arr}_{x}_{y}"
         if name not in self.partials:
             self.partials[name] = (f"s->P_{tname}", f"side2_from_keep(s->P_{tname}, J, {kept}, {x}, {name});")
+            self.cost.append(f"P_{tname}*J")
         return name, 0
 
     def _partial(self, tname: str, arr: str, vec: str, keep) -> str:
@@ -115,12 +123,15 @@ class _Body:
             name = f"p_{tname}_{arr}_{vec}"
             stmt = f"side1_sep({Px}, {Pz}, s->Nx, s->Ny, {Fx}, {Fz}, {vec}, {tmp}, {name});"
             size = P
+            cost = f"Pz_{tname}*J + P_{tname}*Nx"
         else:
             name = f"p_{tname}_{arr}_x_{vec}" if keep == 0 else f"p_{tname}_{arr}_{vec}_x"
             stmt = f"side2_keep_sep({Px}, {Pz}, s->Nx, s->Ny, {Fx}, {Fz}, {keep}, {vec}, {tmp}, {name});"
             size = f"{P} * J"
+            cost = f"Pz_{tname}*J*Ny + P_{tname}*Nx*J"
         if name not in self.partials:
             self.partials[name] = (size, stmt)
+            self.cost.append(cost)
         return name
 
     def temp(self, name: str, size="J") -> str:
@@ -143,8 +154,11 @@ class _Body:
         slots = tuple(rec["slots"])
         if t["storage"] == "dense":
             self.lines.append(self._dense(rec["tensor"], slots, c, out, shape, ld))
+            self.cost.append("J" if len(slots) == 1 else "J*J")
         else:
             self.lines.append(self._factored(rec["tensor"], t, slots, c, out, shape, ld))
+            P = f"P_{rec['tensor']}"
+            self.cost.append({"scalar": f"2*{P}", "vector": f"{P}*J", "matrix": f"{P}*J*J"}[shape])
 
     def _dense(self, tname, slots, c, out, shape, ld):
         self.fields.add(tname)
@@ -188,11 +202,14 @@ def _records(data: dict, dest: str, effects) -> list[dict]:
     return [r for r in data["records"].get(dest, []) if r["effect"] in effects]
 
 
-def _function_bodies(data: dict, effects) -> dict[str, _Body]:
+SCHEMES = ("legendre", "quadrature")
+
+
+def _function_bodies(data: dict, effects, scheme: str = "legendre", tables=None) -> dict:
     """C statements of every kernel function for one effect set (see LAYOUT)."""
     bodies = {}
     for fn, items in LAYOUT.items():
-        b = _Body(data)
+        b = _Body(data) if scheme == "legendre" else Q.QuadBody(data, tables)
         scalars = sorted({out for _, out, shape, *_ in items if shape == "scalar"})
         if scalars:
             b.lines.append("double " + ", ".join(f"{x} = 0.0" for x in scalars) + ";")
@@ -201,7 +218,12 @@ def _function_bodies(data: dict, effects) -> dict[str, _Body]:
                 b.temp(out)
             for r in _records(data, dest, effects):
                 b.emit(r, dest, out, shape, *ld)
+        b.finish()
         bodies[fn] = b
+    if tables is not None:
+        for b in bodies.values():
+            b.tabs = tuple((name, tables.recipes[[r["name"] for r in tables.recipes].index(name)]["index"])
+                           for name in sorted(b.locals))
     return bodies
 
 
@@ -232,20 +254,28 @@ def render_variant(data: dict, effects) -> dict[str, str]:
     effects = tuple(e for e in data["effects"] if e in set(effects))
     vid = variant_id(data, effects)
     prefix = f"{data['structure']}_{vid}"
-    bodies = _function_bodies(data, effects)
-    work = {fn: _work_size([size for size, _ in b.partials.values()] + list(b.temps.values()))
-            for fn, b in bodies.items()}
+    tables = Q.Tables()
+    schemes = {"legendre": _function_bodies(data, effects),
+               "quadrature": _function_bodies(data, effects, "quadrature", tables)}
+    work = {sch: {fn: _work_size([size for size, _ in b.partials.values()] + list(b.temps.values()))
+                  for fn, b in bodies.items()} for sch, bodies in schemes.items()}
     src = env().get_template("variant.c.j2").render(
         structure=data["structure"], prefix=prefix, effects=effects,
         param_decl="const double " + ", ".join(f"{p} = s->{p}" for p in data["params"]) + ";",
         param_void=" ".join(f"(void){p};" for p in data["params"]),
-        bodies=bodies, work=work, generator=data["generator"],
+        schemes=schemes, work=work, generator=data["generator"],
         tensors=tensors_used(data, effects))
+    bodies = schemes["legendre"]
     header = env().get_template("variant.h.j2").render(
         structure=data["structure"], prefix=prefix, generator=data["generator"])
     meta = {"structure": data["structure"], "variant": vid, "effects": list(effects),
             "tensors": tensors_used(data, effects), "functions": list(FUNCTIONS),
-            "prefix": prefix, "fields": sorted(set().union(*(b.fields for b in bodies.values())))}
+            "prefix": prefix, "fields": sorted(set().union(*(b.fields for b in bodies.values()))),
+            "schemes": {sch: {"ops": {fn: " + ".join(b.cost) or "0" for fn, b in bs.items()}}
+                        for sch, bs in schemes.items()},
+            "quadrature": {"tensors": [t for t in tensors_used(data, effects)
+                                       if data["tensors"][t]["storage"] == "factors"],
+                           "tables": tables.recipes}}
     return {f"{prefix}.c": src, f"{prefix}.h": header, f"{prefix}.json": json.dumps(meta, indent=1, sort_keys=True) + "\n"}
 
 

@@ -10,6 +10,7 @@ import sympy as sp
 
 from . import effects as FX
 from . import kernels as K
+from .field import Omega, Omegadot
 from .lagrange import Equations
 
 GENERATOR = "python -m derive (rotplate)"
@@ -27,6 +28,25 @@ def _effect_info(e: FX.Effect) -> dict:
     return info
 
 
+#: Scalars a kernel function receives at run time (everything else in a
+#: coefficient is a parameter of the model, fixed at model build).
+RUNTIME = (Omega, Omegadot)
+
+
+def _runtime_terms(coef) -> list[dict]:
+    """A coefficient as a polynomial in the run-time scalars: one entry per
+    monomial, ``{"powers": [k_Omega, k_Omegadot], "mono": C product or "",
+    "coef": parameter-only SymPy text, "ccode": its C code}``.  The code
+    generator folds the parameter parts of records that contract the same
+    way into one array at model build (``derive.codegen``, fused dense terms)."""
+    out = []
+    for powers, c in sorted(sp.Poly(sp.expand(coef), *RUNTIME).terms()):
+        c = sp.factor(c)
+        mono = "*".join([str(s) for s, k in zip(RUNTIME, powers) for _ in range(k)])
+        out.append({"powers": list(powers), "mono": mono, "coef": str(c), "ccode": sp.ccode(c)})
+    return out
+
+
 def to_data(eqs: Equations) -> dict:
     st = eqs.structure
     tensors = {}
@@ -42,7 +62,8 @@ def to_data(eqs: Equations) -> dict:
         }
     records = {
         dest: [{"effect": r.effect, "coef": str(r.coef), "ccode": sp.ccode(r.coef),
-                "tensor": r.tensor.name if r.tensor else None, "slots": list(r.slots)}
+                "tensor": r.tensor.name if r.tensor else None, "slots": list(r.slots),
+                "terms": _runtime_terms(r.coef)}
                for r in recs]
         for dest, recs in sorted(eqs.records.items())
     }

@@ -2,6 +2,9 @@ typedef struct beam_model {
     int J, Nx, Ny;
     double a, rhoA, EI, R, J_oh;
     double *work;
+    int scheme;
+    int nqx, nqz;
+    const double *const *tab;
     int P_HX_HX, Px_HX_HX, Pz_HX_HX;
     const double *HX_HX_norm, *HX_HX_F, *HX_HX_Fx, *HX_HX_Fz;
     const double *psi_psi;

@@ -17,6 +17,9 @@ typedef struct beam_model {
     int J, Nx, Ny;                      /* number of assumed modes */
     double a, rhoA, EI, R, J_oh;
     double *work;               /* scratch: <variant>_work_size() doubles */
+    int scheme;                 /* contraction scheme: 0 legendre, 1 quadrature (<variant>.c) */
+    int nqx, nqz;               /* quadrature: Gauss points in xi and zeta */
+    const double *const *tab;   /* quadrature: tables, in the order of <variant>.json "tables" */
     int P_HX_HX, Px_HX_HX, Pz_HX_HX;       /* int int HX * HX, rank 4, factored */
     const double *HX_HX_norm, *HX_HX_F, *HX_HX_Fx, *HX_HX_Fz;
     const double *psi_psi;               /* int int psi * psi, J^2 */

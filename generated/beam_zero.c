@@ -15,6 +15,11 @@
  * Generalized coordinates (theta, q[0..J-1]), velocities v = (Omega, qd),
  * Lagrange's equations M(q) dv/dt = Q(q, qd, Omega, tau).
  *
+ * Two contraction schemes evaluate the same records (s->scheme picks one at
+ * model build, by operation count): 0 "legendre" (rank-3/4 arrays through
+ * their Legendre factorization), 1 "quadrature" (fields at Gauss points,
+ * dense arrays fused; tables in s->tab, listed in beam_zero.json).
+ *
  * Define WITHOUT_FREE_HUB or WITHOUT_PRESCRIBED to leave out the motion a
  * scene does not use.
  */
@@ -23,26 +28,37 @@
 #include "beam_zero.h"
 #include "contract.h"
 
-/* Scratch doubles the functions below need in s->work. */
+/* Scratch doubles the functions below need in s->work (the larger scheme). */
 size_t beam_zero_work_size(const beam_model *s)
 {
     const int J = s->J;
+    const int P = s->nqx * s->nqz;
     size_t n = 0, k;
-    k = 2 * (size_t)(J); if (k > n) n = k;  /* free_mass_forces */
-    k = 2 * (size_t)(J); if (k > n) n = k;  /* prescribed_mass_forces */
-    k = (size_t)(J); if (k > n) n = k;  /* hub_torque */
-    k = 3 * (size_t)(J); if (k > n) n = k;  /* free_jacobian */
-    k = 0; if (k > n) n = k;  /* prescribed_jacobian */
-    k = 0; if (k > n) n = k;  /* kinetic_energy */
-    k = 0; if (k > n) n = k;  /* strain_energy */
-    k = 0; if (k > n) n = k;  /* hub_momentum */
-    (void)J;
+    k = 2 * (size_t)(J); if (k > n) n = k;  /* legendre free_mass_forces */
+    k = 2 * (size_t)(J); if (k > n) n = k;  /* legendre prescribed_mass_forces */
+    k = (size_t)(J); if (k > n) n = k;  /* legendre hub_torque */
+    k = 3 * (size_t)(J); if (k > n) n = k;  /* legendre free_jacobian */
+    k = 0; if (k > n) n = k;  /* legendre prescribed_jacobian */
+    k = 0; if (k > n) n = k;  /* legendre kinetic_energy */
+    k = 0; if (k > n) n = k;  /* legendre strain_energy */
+    k = 0; if (k > n) n = k;  /* legendre hub_momentum */
+    k = 2 * (size_t)(J); if (k > n) n = k;  /* quadrature free_mass_forces */
+    k = 2 * (size_t)(J); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
+    k = (size_t)(J); if (k > n) n = k;  /* quadrature hub_torque */
+    k = 3 * (size_t)(J); if (k > n) n = k;  /* quadrature free_jacobian */
+    k = 0; if (k > n) n = k;  /* quadrature prescribed_jacobian */
+    k = 0; if (k > n) n = k;  /* quadrature kinetic_energy */
+    k = 0; if (k > n) n = k;  /* quadrature strain_energy */
+    k = 0; if (k > n) n = k;  /* quadrature hub_momentum */
+    (void)J; (void)P;
     return n;
 }
 
+/* ---------------------------------------------------------------------------
+ * scheme "legendre"
+ */
 #ifndef WITHOUT_FREE_HUB
-/* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */
-void beam_zero_free_mass_forces(const beam_model *s, const double *q, const double *qd,
+static void legendre_free_mass_forces(const beam_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = s->J;
@@ -85,9 +101,7 @@ void beam_zero_free_mass_forces(const beam_model *s, const double *q, const doub
     Q[0] = tau - R0;
 }
 
-/* Free hub: Jacobian of the residual r = M(q) vdot - Q at the accelerations
- * (Omegadot, qdd): Jq = dr/dq ((J+1) x J) and Jv = dr/d(Omega, qd) ((J+1) x (J+1)). */
-void beam_zero_free_jacobian(const beam_model *s, const double *q, const double *qd,
+static void legendre_free_jacobian(const beam_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = s->J;
@@ -130,8 +144,7 @@ void beam_zero_free_jacobian(const beam_model *s, const double *q, const double 
 #endif
 
 #ifndef WITHOUT_PRESCRIBED
-/* Prescribed Omega(t): the q rows only, M (J x J) and Q - M[q][theta] Omegadot (J). */
-void beam_zero_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd,
+static void legendre_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = s->J;
@@ -159,8 +172,7 @@ void beam_zero_prescribed_mass_forces(const beam_model *s, const double *q, cons
     for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
 }
 
-/* Drive torque a prescribed Omega(t) needs: the theta equation with qdd known. */
-double beam_zero_hub_torque(const beam_model *s, const double *q, const double *qd,
+static double legendre_hub_torque(const beam_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = s->J;
@@ -188,8 +200,7 @@ double beam_zero_hub_torque(const beam_model *s, const double *q, const double *
     return M00 * Omegadot + dot(J, M0n, qdd) + R0;
 }
 
-/* Prescribed Omega(t): Jacobian of the q-row residuals at qdd: Jq = dr/dq, Jqd = dr/dqd (J x J). */
-void beam_zero_prescribed_jacobian(const beam_model *s, const double *q, const double *qd,
+static void legendre_prescribed_jacobian(const beam_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = s->J;
@@ -208,8 +219,7 @@ void beam_zero_prescribed_jacobian(const beam_model *s, const double *q, const d
 }
 #endif
 
-/* Kinetic energy T (J). */
-double beam_zero_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
+static double legendre_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = s->J;
     (void)q; (void)qd; (void)Omega;
@@ -234,8 +244,7 @@ double beam_zero_kinetic_energy(const beam_model *s, const double *q, const doub
     return E;
 }
 
-/* Strain energy U (J). */
-double beam_zero_strain_energy(const beam_model *s, const double *q)
+static double legendre_strain_energy(const beam_model *s, const double *q)
 {
     const int J = s->J;
     (void)q;
@@ -250,8 +259,7 @@ double beam_zero_strain_energy(const beam_model *s, const double *q)
     return E;
 }
 
-/* Hub angular momentum dT/dOmega (kg m^2/s). */
-double beam_zero_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
+static double legendre_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = s->J;
     (void)q; (void)qd; (void)Omega;
@@ -272,4 +280,324 @@ double beam_zero_hub_momentum(const beam_model *s, const double *q, const double
     E += (Omega*a*rhoA) * bilinear(J, s->psi_psi, q, q);
 
     return E;
+}
+
+/* ---------------------------------------------------------------------------
+ * scheme "quadrature"
+ */
+#ifndef WITHOUT_FREE_HUB
+static void quadrature_free_mass_forces(const beam_model *s, const double *q, const double *qd,
+                                   double Omega, double tau, double *M, double *Q)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)tau;
+    const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+    const double *tf2_Omega_bil_q_qd = s->tab[2]; (void)tf2_Omega_bil_q_qd;
+    const double *tf3_OmegaOmega_gemv_q = s->tab[3]; (void)tf3_OmegaOmega_gemv_q;
+    const double *tf4_mono_gemv_q = s->tab[4]; (void)tf4_mono_gemv_q;
+    double *M0n = w; w += J;
+    memset(M0n, 0, sizeof(double) * (size_t)(J));
+    double *Rm = w; w += J;
+    memset(Rm, 0, sizeof(double) * (size_t)(J));
+
+    memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
+    double M00 = 0.0, R0 = 0.0;
+    /* fused: 1 * [(a*rhoA) psi_psi][q,q] */
+    M00 += (1.0) * bilinear(J, tf0_mono_bil_q_q, q, q);
+    /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][vec] */
+    axpy(J, 1.0, tf1_mono_vec, M0n);
+    /* fused: 1 * [(a*rhoA) psi_psi][mat] */
+    mat_add(J, 1.0, tf0_mono_bil_q_q, 0, M + (J + 1) + 1, J + 1);
+    /* fused: Omega * [(2*a*rhoA) psi_psi][q,qd] */
+    R0 += (Omega) * bilinear(J, tf2_Omega_bil_q_qd, q, qd);
+    /* fused: Omega*Omega * [(-a*rhoA) psi_psi][q] */
+    gemv_add(J, Omega*Omega, tf3_OmegaOmega_gemv_q, q, Rm);
+    /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][q] */
+    gemv_add(J, 1.0, tf4_mono_gemv_q, q, Rm);
+    /* hub_inertia: J_oh * 1[] */
+    M00 += J_oh;
+    /* rigid_body_inertia: a*rhoA*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    M00 += (1.0/3.0)*a*rhoA*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+
+    M[0] = M00;
+    for (int n = 0; n < J; ++n) {
+        M[1 + n] = M0n[n];
+        M[(size_t)(1 + n) * (J + 1)] = M0n[n];
+        Q[1 + n] = -Rm[n];
+    }
+    Q[0] = tau - R0;
+}
+
+static void quadrature_free_jacobian(const beam_model *s, const double *q, const double *qd,
+                                double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
+    const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf2_Omega_bil_q_qd = s->tab[2]; (void)tf2_Omega_bil_q_qd;
+    const double *tf3_OmegaOmega_gemv_q = s->tab[3]; (void)tf3_OmegaOmega_gemv_q;
+    const double *tf4_mono_gemv_q = s->tab[4]; (void)tf4_mono_gemv_q;
+    const double *tf5_Omega_gemv_q = s->tab[5]; (void)tf5_Omega_gemv_q;
+    double *dr0_dq = w; w += J;
+    memset(dr0_dq, 0, sizeof(double) * (size_t)(J));
+    double *dr0_dqd = w; w += J;
+    memset(dr0_dqd, 0, sizeof(double) * (size_t)(J));
+    double *drm_dOmega = w; w += J;
+    memset(drm_dOmega, 0, sizeof(double) * (size_t)(J));
+
+    memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
+    memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
+    double dr0_dOmega = 0.0;
+    /* fused: Omegadot * [(2*a*rhoA) psi_psi][q] */
+    gemv_add(J, Omegadot, tf2_Omega_bil_q_qd, q, dr0_dq);
+    /* fused: Omega * [(2*a*rhoA) psi_psi][qd] */
+    gemv_add(J, Omega, tf2_Omega_bil_q_qd, qd, dr0_dq);
+    /* fused: Omega * [(2*a*rhoA) psi_psi][q] */
+    gemv_add(J, Omega, tf2_Omega_bil_q_qd, q, dr0_dqd);
+    /* fused: 1 * [(2*a*rhoA) psi_psi][q,qd] */
+    dr0_dOmega += (1.0) * bilinear(J, tf2_Omega_bil_q_qd, q, qd);
+    /* fused: Omega * [(-2*a*rhoA) psi_psi][q] */
+    gemv_add(J, Omega, tf5_Omega_gemv_q, q, drm_dOmega);
+    /* fused: Omega*Omega * [(-a*rhoA) psi_psi][mat] */
+    mat_add(J, Omega*Omega, tf3_OmegaOmega_gemv_q, 0, Jq + J, J);
+    /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][mat] */
+    mat_add(J, 1.0, tf4_mono_gemv_q, 0, Jq + J, J);
+
+    Jv[0] = dr0_dOmega;
+    for (int n = 0; n < J; ++n) {
+        Jq[n] = dr0_dq[n];
+        Jv[1 + n] = dr0_dqd[n];
+        Jv[(size_t)(1 + n) * (J + 1)] = drm_dOmega[n];
+    }
+}
+#endif
+
+#ifndef WITHOUT_PRESCRIBED
+static void quadrature_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd,
+                                         double Omega, double Omegadot, double *M, double *Q)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot;
+    const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+    const double *tf3_OmegaOmega_gemv_q = s->tab[3]; (void)tf3_OmegaOmega_gemv_q;
+    const double *tf4_mono_gemv_q = s->tab[4]; (void)tf4_mono_gemv_q;
+    double *Mm0 = w; w += J;
+    memset(Mm0, 0, sizeof(double) * (size_t)(J));
+    double *Rm = w; w += J;
+    memset(Rm, 0, sizeof(double) * (size_t)(J));
+
+    memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
+    /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][vec] */
+    axpy(J, 1.0, tf1_mono_vec, Mm0);
+    /* fused: 1 * [(a*rhoA) psi_psi][mat] */
+    mat_add(J, 1.0, tf0_mono_bil_q_q, 0, M, J);
+    /* fused: Omega*Omega * [(-a*rhoA) psi_psi][q] */
+    gemv_add(J, Omega*Omega, tf3_OmegaOmega_gemv_q, q, Rm);
+    /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][q] */
+    gemv_add(J, 1.0, tf4_mono_gemv_q, q, Rm);
+
+    for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
+}
+
+static double quadrature_hub_torque(const beam_model *s, const double *q, const double *qd,
+                               const double *qdd, double Omega, double Omegadot)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
+    const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+    const double *tf2_Omega_bil_q_qd = s->tab[2]; (void)tf2_Omega_bil_q_qd;
+    double *M0n = w; w += J;
+    memset(M0n, 0, sizeof(double) * (size_t)(J));
+
+    double M00 = 0.0, R0 = 0.0;
+    /* fused: 1 * [(a*rhoA) psi_psi][q,q] */
+    M00 += (1.0) * bilinear(J, tf0_mono_bil_q_q, q, q);
+    /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][vec] */
+    axpy(J, 1.0, tf1_mono_vec, M0n);
+    /* fused: Omega * [(2*a*rhoA) psi_psi][q,qd] */
+    R0 += (Omega) * bilinear(J, tf2_Omega_bil_q_qd, q, qd);
+    /* hub_inertia: J_oh * 1[] */
+    M00 += J_oh;
+    /* rigid_body_inertia: a*rhoA*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    M00 += (1.0/3.0)*a*rhoA*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+
+    return M00 * Omegadot + dot(J, M0n, qdd) + R0;
+}
+
+static void quadrature_prescribed_jacobian(const beam_model *s, const double *q, const double *qd,
+                                      double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
+    const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf3_OmegaOmega_gemv_q = s->tab[3]; (void)tf3_OmegaOmega_gemv_q;
+    const double *tf4_mono_gemv_q = s->tab[4]; (void)tf4_mono_gemv_q;
+
+    memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
+    memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
+    /* fused: Omega*Omega * [(-a*rhoA) psi_psi][mat] */
+    mat_add(J, Omega*Omega, tf3_OmegaOmega_gemv_q, 0, Jq, J);
+    /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][mat] */
+    mat_add(J, 1.0, tf4_mono_gemv_q, 0, Jq, J);
+
+}
+#endif
+
+static double quadrature_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega;
+    const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+    const double *tf6_mono_bil_qd_qd = s->tab[6]; (void)tf6_mono_bil_qd_qd;
+
+    double E = 0.0;
+    /* fused: 1 * [(a*rhoA/2) psi_psi][qd,qd] */
+    E += (1.0) * bilinear(J, tf6_mono_bil_qd_qd, qd, qd);
+    /* fused: Omega * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][qd] */
+    E += (Omega) * dot(J, tf1_mono_vec, qd);
+    /* fused: Omega*Omega * [(a*rhoA/2) psi_psi][q,q] */
+    E += (Omega*Omega) * bilinear(J, tf6_mono_bil_qd_qd, q, q);
+    /* hub_inertia: J_oh*Omega**2/2 * 1[] */
+    E += (1.0/2.0)*J_oh*pow(Omega, 2);
+    /* rigid_body_inertia: Omega**2*a*rhoA*(3*R**2 + 3*R*a + a**2)/6 * 1[] */
+    E += (1.0/6.0)*pow(Omega, 2)*a*rhoA*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+
+    return E;
+}
+
+static double quadrature_strain_energy(const beam_model *s, const double *q)
+{
+    const int J = s->J;
+    (void)q;
+    const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
+
+    double E = 0.0;
+    /* fused: 1 * [(EI/(2*a**3)) psi_xx_psi_xx][q,q] */
+    E += (1.0) * bilinear(J, tf7_mono_bil_q_q, q, q);
+
+    return E;
+}
+
+static double quadrature_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega;
+    const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+
+    double E = 0.0;
+    /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][qd] */
+    E += (1.0) * dot(J, tf1_mono_vec, qd);
+    /* fused: Omega * [(a*rhoA) psi_psi][q,q] */
+    E += (Omega) * bilinear(J, tf0_mono_bil_q_q, q, q);
+    /* hub_inertia: J_oh*Omega * 1[] */
+    E += J_oh*Omega;
+    /* rigid_body_inertia: Omega*a*rhoA*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    E += (1.0/3.0)*Omega*a*rhoA*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+
+    return E;
+}
+
+/* ---------------------------------------------------------------------------
+ * public entry points: the scheme the model was built with
+ */
+#define SCHEME(fn) (s->scheme == 1 ? quadrature_##fn : legendre_##fn)
+
+#ifndef WITHOUT_FREE_HUB
+/* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */
+void beam_zero_free_mass_forces(const beam_model *s, const double *q, const double *qd,
+                                   double Omega, double tau, double *M, double *Q)
+{
+    SCHEME(free_mass_forces)(s, q, qd, Omega, tau, M, Q);
+}
+
+/* Free hub: Jacobian of the residual r = M(q) vdot - Q at the accelerations
+ * (Omegadot, qdd): Jq = dr/dq ((J+1) x J) and Jv = dr/d(Omega, qd) ((J+1) x (J+1)). */
+void beam_zero_free_jacobian(const beam_model *s, const double *q, const double *qd,
+                                double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
+{
+    SCHEME(free_jacobian)(s, q, qd, Omega, Omegadot, qdd, Jq, Jv);
+}
+#endif
+
+#ifndef WITHOUT_PRESCRIBED
+/* Prescribed Omega(t): the q rows only, M (J x J) and Q - M[q][theta] Omegadot (J). */
+void beam_zero_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd,
+                                         double Omega, double Omegadot, double *M, double *Q)
+{
+    SCHEME(prescribed_mass_forces)(s, q, qd, Omega, Omegadot, M, Q);
+}
+
+/* Drive torque a prescribed Omega(t) needs: the theta equation with qdd known. */
+double beam_zero_hub_torque(const beam_model *s, const double *q, const double *qd,
+                               const double *qdd, double Omega, double Omegadot)
+{
+    return SCHEME(hub_torque)(s, q, qd, qdd, Omega, Omegadot);
+}
+
+/* Prescribed Omega(t): Jacobian of the q-row residuals at qdd: Jq = dr/dq, Jqd = dr/dqd (J x J). */
+void beam_zero_prescribed_jacobian(const beam_model *s, const double *q, const double *qd,
+                                      double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
+{
+    SCHEME(prescribed_jacobian)(s, q, qd, Omega, Omegadot, qdd, Jq, Jqd);
+}
+#endif
+
+/* Kinetic energy T (J). */
+double beam_zero_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
+{
+    return SCHEME(kinetic_energy)(s, q, qd, Omega);
+}
+
+/* Strain energy U (J). */
+double beam_zero_strain_energy(const beam_model *s, const double *q)
+{
+    return SCHEME(strain_energy)(s, q);
+}
+
+/* Hub angular momentum dT/dOmega (kg m^2/s). */
+double beam_zero_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
+{
+    return SCHEME(hub_momentum)(s, q, qd, Omega);
 }

@@ -166,4 +166,399 @@ static inline void pair_sm_add(int P, int J, double c, const double *norm, const
         mat_add(J, c * norm[b] * s[b], A + (size_t)b * J * J, transpose, M, ld);
 }
 
+/* Contractions of the quadrature scheme (derive/quadrature.py).
+ *
+ * Grid: G x H Gauss points (xi_g, zeta_h), p = g*H + h, P = G*H; modes
+ * j = r*Ny + s.  Per-point arrays are stored index-major, points contiguous
+ * (U[i][p] is U[i*P + p]) so that the inner loops run over the points.
+ * 1-D tables: a[i][k] is a[i*G + k] (xi) or a[i*H + k] (zeta); expanded
+ * tables aP[i][p] repeat them over the other direction.
+ */
+#include <stddef.h>
+#include <string.h>
+
+/* tP[r][p] = sum_s v[r*Ny + s] b[s][h]   (b: Ny x H) */
+static inline void q_zc(int Nx, int Ny, int G, int H, const double *b, const double *v, double *tP)
+{
+    const size_t P = (size_t)G * H;
+    for (int r = 0; r < Nx; ++r) {
+        double *t = tP + (size_t)r * P;
+        for (int h = 0; h < H; ++h) t[h] = 0.0;
+        for (int s = 0; s < Ny; ++s) {
+            const double vs = v[r * Ny + s];
+            const double *bs = b + (size_t)s * H;
+            for (int h = 0; h < H; ++h) t[h] += vs * bs[h];
+        }
+        for (int g = 1; g < G; ++g) memcpy(t + (size_t)g * H, t, sizeof(double) * (size_t)H);
+    }
+}
+
+/* tP[s][p] = sum_r v[r*Ny + s] b[r][g]   (b: Nx x G) */
+static inline void q_xc(int Nx, int Ny, int G, int H, const double *b, const double *v, double *tP)
+{
+    const size_t P = (size_t)G * H;
+    for (int s = 0; s < Ny; ++s) {
+        double *t = tP + (size_t)s * P;
+        for (int g = 0; g < G; ++g) {
+            double acc = 0.0;
+            for (int r = 0; r < Nx; ++r) acc += v[r * Ny + s] * b[(size_t)r * G + g];
+            for (int h = 0; h < H; ++h) t[(size_t)g * H + h] = acc;
+        }
+    }
+}
+
+/* f[p] = sum_i A[i][p] B[i][p] */
+static inline void q_field(int N, int P, const double *A, const double *B, double *f)
+{
+    for (int p = 0; p < P; ++p) f[p] = A[p] * B[p];
+    for (int i = 1; i < N; ++i) {
+        const double *a = A + (size_t)i * P, *b = B + (size_t)i * P;
+        for (int p = 0; p < P; ++p) f[p] += a[p] * b[p];
+    }
+}
+
+/* f[p] = a[p] b[p] */
+static inline void q_mul(int P, const double *a, const double *b, double *f)
+{
+    for (int p = 0; p < P; ++p) f[p] = a[p] * b[p];
+}
+
+/* f[p] = sum_j v[j] U[j][p] */
+static inline void q_dotv(int J, int P, const double *v, const double *U, double *f)
+{
+    for (int p = 0; p < P; ++p) f[p] = 0.0;
+    for (int j = 0; j < J; ++j) {
+        const double *u = U + (size_t)j * P;
+        for (int p = 0; p < P; ++p) f[p] += v[j] * u[p];
+    }
+}
+
+/* U[i][p] = sum_k K[i][k][p] t[k][p]   (trans: K[k][i][p]) */
+static inline void q_keep(int N, int P, const double *K, int trans, const double *t, double *U)
+{
+    for (int i = 0; i < N; ++i) {
+        double *u = U + (size_t)i * P;
+        for (int p = 0; p < P; ++p) u[p] = 0.0;
+        for (int k = 0; k < N; ++k) {
+            const double *kk = K + ((size_t)(trans ? k * N + i : i * N + k)) * P;
+            const double *tk = t + (size_t)k * P;
+            for (int p = 0; p < P; ++p) u[p] += kk[p] * tk[p];
+        }
+    }
+}
+
+/* U[(r,s)][p] = sum_{r',s'} Kx[r][r'][p] Kz[s][s'][p] v[r',s'] (trans: both index pairs swapped);
+ * tmp: Nx*Ny*P doubles */
+static inline void q_keep_dense(int Nx, int Ny, int P, const double *Kx, const double *Kz, int trans,
+                                const double *v, double *tmp, double *U)
+{
+    /* tmp[r'][s][p] = sum_s' Kz[s][s'][p] v[r',s'] */
+    for (int rr = 0; rr < Nx; ++rr)
+        for (int s = 0; s < Ny; ++s) {
+            double *t = tmp + ((size_t)rr * Ny + s) * P;
+            for (int p = 0; p < P; ++p) t[p] = 0.0;
+            for (int ss = 0; ss < Ny; ++ss) {
+                const double *kz = Kz + (size_t)(trans ? ss * Ny + s : s * Ny + ss) * P;
+                const double vv = v[rr * Ny + ss];
+                for (int p = 0; p < P; ++p) t[p] += kz[p] * vv;
+            }
+        }
+    for (int r = 0; r < Nx; ++r)
+        for (int s = 0; s < Ny; ++s) {
+            double *u = U + ((size_t)r * Ny + s) * P;
+            for (int p = 0; p < P; ++p) u[p] = 0.0;
+            for (int rr = 0; rr < Nx; ++rr) {
+                const double *kx = Kx + (size_t)(trans ? rr * Nx + r : r * Nx + rr) * P;
+                const double *t = tmp + ((size_t)rr * Ny + s) * P;
+                for (int p = 0; p < P; ++p) u[p] += kx[p] * t[p];
+            }
+        }
+}
+
+/* U[i][p] = f[p] A[i][p] */
+static inline void q_scale_rows(int N, int P, const double *f, const double *A, double *U)
+{
+    for (int i = 0; i < N; ++i) {
+        const double *a = A + (size_t)i * P;
+        double *u = U + (size_t)i * P;
+        for (int p = 0; p < P; ++p) u[p] = f[p] * a[p];
+    }
+}
+
+/* fw[p] = W[p] f[p] (g == NULL) or W[p] f[p] g[p] */
+static inline void q_weight(int P, const double *W, const double *f, const double *g, double *fw)
+{
+    if (g) for (int p = 0; p < P; ++p) fw[p] = W[p] * f[p] * g[p];
+    else for (int p = 0; p < P; ++p) fw[p] = W[p] * f[p];
+}
+
+/* sum_p W[p] f[p] g[p] */
+static inline double q_ss(int P, const double *W, const double *f, const double *g)
+{
+    double acc = 0.0;
+    for (int p = 0; p < P; ++p) acc += W[p] * f[p] * g[p];
+    return acc;
+}
+
+/* out[r*Ny + s] += c sum_h a[s][h] sum_g fw[p] U[r][p]   (z form); tmp: Nx*H */
+static inline void q_vz(int Nx, int Ny, int G, int H, double c, const double *fw, const double *U,
+                        const double *a, double *tmp, double *out)
+{
+    const size_t P = (size_t)G * H;
+    for (int r = 0; r < Nx; ++r) {
+        double *y = tmp + (size_t)r * H;
+        const double *u = U + (size_t)r * P;
+        for (int h = 0; h < H; ++h) y[h] = 0.0;
+        for (int g = 0; g < G; ++g)
+            for (int h = 0; h < H; ++h) y[h] += fw[(size_t)g * H + h] * u[(size_t)g * H + h];
+        for (int s = 0; s < Ny; ++s) {
+            const double *as = a + (size_t)s * H;
+            double acc = 0.0;
+            for (int h = 0; h < H; ++h) acc += as[h] * y[h];
+            out[r * Ny + s] += c * acc;
+        }
+    }
+}
+
+/* out[r*Ny + s] += c sum_g a[r][g] sum_h fw[p] U[s][p]   (x form); tmp: Ny*G */
+static inline void q_vx(int Nx, int Ny, int G, int H, double c, const double *fw, const double *U,
+                        const double *a, double *tmp, double *out)
+{
+    const size_t P = (size_t)G * H;
+    for (int s = 0; s < Ny; ++s) {
+        const double *u = U + (size_t)s * P;
+        double *y = tmp + (size_t)s * G;
+        for (int g = 0; g < G; ++g) {
+            double acc = 0.0;
+            for (int h = 0; h < H; ++h) acc += fw[(size_t)g * H + h] * u[(size_t)g * H + h];
+            y[g] = acc;
+        }
+    }
+    for (int r = 0; r < Nx; ++r) {
+        const double *ar = a + (size_t)r * G;
+        for (int s = 0; s < Ny; ++s) {
+            const double *y = tmp + (size_t)s * G;
+            double acc = 0.0;
+            for (int g = 0; g < G; ++g) acc += ar[g] * y[g];
+            out[r * Ny + s] += c * acc;
+        }
+    }
+}
+
+/* out[r*Ny + s] += c sum_h az[s][h] sum_g ax[r][g] fw[p]   (b form); tmp: Nx*H */
+static inline void q_vb(int Nx, int Ny, int G, int H, double c, const double *fw, const double *ax,
+                        const double *az, double *tmp, double *out)
+{
+    for (int r = 0; r < Nx; ++r) {
+        double *y = tmp + (size_t)r * H;
+        const double *ar = ax + (size_t)r * G;
+        for (int h = 0; h < H; ++h) y[h] = 0.0;
+        for (int g = 0; g < G; ++g)
+            for (int h = 0; h < H; ++h) y[h] += ar[g] * fw[(size_t)g * H + h];
+        for (int s = 0; s < Ny; ++s) {
+            const double *as = az + (size_t)s * H;
+            double acc = 0.0;
+            for (int h = 0; h < H; ++h) acc += as[h] * y[h];
+            out[r * Ny + s] += c * acc;
+        }
+    }
+}
+
+/* out[j] += c sum_p fw[p] U[j][p] */
+static inline void q_vd(int J, int P, double c, const double *fw, const double *U, double *out)
+{
+    for (int j = 0; j < J; ++j) {
+        const double *u = U + (size_t)j * P;
+        double acc = 0.0;
+        for (int p = 0; p < P; ++p) acc += fw[p] * u[p];
+        out[j] += c * acc;
+    }
+}
+
+/* X[i][k][h] = sum_g W[p] U1[i][p] U2[k][p]   (N x N x H; sym: U1 == U2, k >= i only) */
+static inline void q_xz(int N, int G, int H, const double *W, const double *U1, const double *U2,
+                        int sym, double *X)
+{
+    const size_t P = (size_t)G * H;
+    for (int i = 0; i < N; ++i) {
+        const double *u1 = U1 + (size_t)i * P;
+        for (int k = sym ? i : 0; k < N; ++k) {
+            const double *u2 = U2 + (size_t)k * P;
+            double *x = X + ((size_t)i * N + k) * H;
+            for (int h = 0; h < H; ++h) x[h] = 0.0;
+            for (int g = 0; g < G; ++g) {
+                const size_t o = (size_t)g * H;
+                for (int h = 0; h < H; ++h) x[h] += W[o + h] * u1[o + h] * u2[o + h];
+            }
+        }
+    }
+}
+
+/* X[i][k][g] = sum_h W[p] U1[i][p] U2[k][p]   (N x N x G) */
+static inline void q_xx(int N, int G, int H, const double *W, const double *U1, const double *U2,
+                        int sym, double *X)
+{
+    const size_t P = (size_t)G * H;
+    for (int i = 0; i < N; ++i) {
+        const double *u1 = U1 + (size_t)i * P;
+        for (int k = sym ? i : 0; k < N; ++k) {
+            const double *u2 = U2 + (size_t)k * P;
+            double *x = X + ((size_t)i * N + k) * G;
+            for (int g = 0; g < G; ++g) {
+                const size_t o = (size_t)g * H;
+                double acc = 0.0;
+                for (int h = 0; h < H; ++h) acc += W[o + h] * u1[o + h] * u2[o + h];
+                x[g] = acc;
+            }
+        }
+    }
+}
+
+/* X[i][k][h] = sum_g fw[p] K[i][k][p]   (trans: K[k][i][p]) */
+static inline void q_kz(int N, int G, int H, const double *fw, const double *K, int trans, double *X)
+{
+    const size_t P = (size_t)G * H;
+    for (int i = 0; i < N; ++i)
+        for (int k = 0; k < N; ++k) {
+            const double *kk = K + (size_t)(trans ? k * N + i : i * N + k) * P;
+            double *x = X + ((size_t)i * N + k) * H;
+            for (int h = 0; h < H; ++h) x[h] = 0.0;
+            for (int g = 0; g < G; ++g)
+                for (int h = 0; h < H; ++h) x[h] += fw[(size_t)g * H + h] * kk[(size_t)g * H + h];
+        }
+}
+
+/* X[i][k][g] = sum_h fw[p] K[i][k][p]   (trans: K[k][i][p]) */
+static inline void q_kx(int N, int G, int H, const double *fw, const double *K, int trans, double *X)
+{
+    const size_t P = (size_t)G * H;
+    for (int i = 0; i < N; ++i)
+        for (int k = 0; k < N; ++k) {
+            const double *kk = K + (size_t)(trans ? k * N + i : i * N + k) * P;
+            double *x = X + ((size_t)i * N + k) * G;
+            for (int g = 0; g < G; ++g) {
+                double acc = 0.0;
+                for (int h = 0; h < H; ++h) acc += fw[(size_t)g * H + h] * kk[(size_t)g * H + h];
+                x[g] = acc;
+            }
+        }
+}
+
+/* M[(r,s)][(r',s')] += c sum_h X[r][r'][h] Z_h[s][s'], with Z_h[s][s'] = a[s][h] b[s'][h]
+ * (a != NULL) or Z[s][s'][h] (Z[s'][s][h] when ztrans).  sym: X holds r' >= r only and
+ * the result is symmetric (a == b): the block pairs r' > r are written on both sides. */
+static inline void q_kronz(int Nx, int Ny, int H, double c, const double *X, const double *a,
+                           const double *b, const double *Z, int ztrans, int sym, double *M, int ld)
+{
+    double xa[H > 0 ? H : 1];
+    for (int r = 0; r < Nx; ++r)
+        for (int rr = sym ? r : 0; rr < Nx; ++rr) {
+            const double *x = X + ((size_t)r * Nx + rr) * H;
+            for (int s = 0; s < Ny; ++s) {
+                if (a) {
+                    const double *as = a + (size_t)s * H;
+                    for (int h = 0; h < H; ++h) xa[h] = c * x[h] * as[h];
+                }
+                for (int ss = 0; ss < Ny; ++ss) {
+                    double acc = 0.0;
+                    if (a) {
+                        const double *bs = b + (size_t)ss * H;
+                        for (int h = 0; h < H; ++h) acc += xa[h] * bs[h];
+                    } else {
+                        const double *z = Z + (size_t)(ztrans ? ss * Ny + s : s * Ny + ss) * H;
+                        for (int h = 0; h < H; ++h) acc += x[h] * z[h];
+                        acc *= c;
+                    }
+                    M[(size_t)(r * Ny + s) * ld + (size_t)rr * Ny + ss] += acc;
+                    if (sym && rr > r) M[(size_t)(rr * Ny + ss) * ld + (size_t)r * Ny + s] += acc;
+                }
+            }
+        }
+}
+
+/* M[(r,s)][(r',s')] += c sum_g Y_g[r][r'] X[s][s'][g], with Y_g[r][r'] = a[r][g] b[r'][g]
+ * (a != NULL) or Y[r][r'][g] (Y[r'][r][g] when ytrans).  sym: X holds s' >= s only. */
+static inline void q_kronx(int Nx, int Ny, int G, double c, const double *X, const double *a,
+                           const double *b, const double *Y, int ytrans, int sym, double *M, int ld)
+{
+    double xs[G > 0 ? G : 1];
+    for (int s = 0; s < Ny; ++s)
+        for (int ss = sym ? s : 0; ss < Ny; ++ss) {
+            const double *x = X + ((size_t)s * Ny + ss) * G;
+            for (int r = 0; r < Nx; ++r) {
+                if (a) {
+                    const double *ar = a + (size_t)r * G;
+                    for (int g = 0; g < G; ++g) xs[g] = c * x[g] * ar[g];
+                }
+                for (int rr = 0; rr < Nx; ++rr) {
+                    double acc = 0.0;
+                    if (a) {
+                        const double *br = b + (size_t)rr * G;
+                        for (int g = 0; g < G; ++g) acc += xs[g] * br[g];
+                    } else {
+                        const double *y = Y + (size_t)(ytrans ? rr * Nx + r : r * Nx + rr) * G;
+                        for (int g = 0; g < G; ++g) acc += x[g] * y[g];
+                        acc *= c;
+                    }
+                    M[(size_t)(r * Ny + s) * ld + (size_t)rr * Ny + ss] += acc;
+                    if (sym && ss > s) M[(size_t)(r * Ny + ss) * ld + (size_t)rr * Ny + s] += acc;
+                }
+            }
+        }
+}
+
+/* Dense values V[r*Ny + s][p] of a z / x / b form vector field */
+static inline void q_dense_z(int Nx, int Ny, int G, int H, const double *U, const double *a, double *V)
+{
+    const size_t P = (size_t)G * H;
+    for (int r = 0; r < Nx; ++r)
+        for (int s = 0; s < Ny; ++s) {
+            double *v = V + (size_t)(r * Ny + s) * P;
+            const double *u = U + (size_t)r * P, *as = a + (size_t)s * H;
+            for (int g = 0; g < G; ++g)
+                for (int h = 0; h < H; ++h) v[(size_t)g * H + h] = as[h] * u[(size_t)g * H + h];
+        }
+}
+
+static inline void q_dense_x(int Nx, int Ny, int G, int H, const double *U, const double *a, double *V)
+{
+    const size_t P = (size_t)G * H;
+    for (int r = 0; r < Nx; ++r)
+        for (int s = 0; s < Ny; ++s) {
+            double *v = V + (size_t)(r * Ny + s) * P;
+            const double *u = U + (size_t)s * P, *ar = a + (size_t)r * G;
+            for (int g = 0; g < G; ++g)
+                for (int h = 0; h < H; ++h) v[(size_t)g * H + h] = ar[g] * u[(size_t)g * H + h];
+        }
+}
+
+static inline void q_dense_b(int Nx, int Ny, int G, int H, const double *f, const double *ax,
+                             const double *az, double *V)
+{
+    const size_t P = (size_t)G * H;
+    for (int r = 0; r < Nx; ++r)
+        for (int s = 0; s < Ny; ++s) {
+            double *v = V + (size_t)(r * Ny + s) * P;
+            for (int g = 0; g < G; ++g)
+                for (int h = 0; h < H; ++h)
+                    v[(size_t)g * H + h] = ax[(size_t)r * G + g] * az[(size_t)s * H + h]
+                                           * (f ? f[(size_t)g * H + h] : 1.0);
+        }
+}
+
+/* M[i][k] += c sum_p W[p] V1[i][p] V2[k][p] */
+static inline void q_rankp(int J, int P, double c, const double *W, const double *V1, const double *V2,
+                           double *M, int ld)
+{
+    for (int i = 0; i < J; ++i) {
+        const double *v1 = V1 + (size_t)i * P;
+        for (int k = 0; k < J; ++k) {
+            const double *v2 = V2 + (size_t)k * P;
+            double acc = 0.0;
+            for (int p = 0; p < P; ++p) acc += W[p] * v1[p] * v2[p];
+            M[(size_t)i * ld + k] += c * acc;
+        }
+    }
+}
+
 #endif

@@ -16,6 +16,11 @@
  * Generalized coordinates (theta, q[0..J-1]), velocities v = (Omega, qd),
  * Lagrange's equations M(q) dv/dt = Q(q, qd, Omega, tau).
  *
+ * Two contraction schemes evaluate the same records (s->scheme picks one at
+ * model build, by operation count): 0 "legendre" (rank-3/4 arrays through
+ * their Legendre factorization), 1 "quadrature" (fields at Gauss points,
+ * dense arrays fused; tables in s->tab, listed in plate_foac.json).
+ *
  * Define WITHOUT_FREE_HUB or WITHOUT_PRESCRIBED to leave out the motion a
  * scene does not use.
  */
@@ -24,26 +29,37 @@
 #include "plate_foac.h"
 #include "contract.h"
 
-/* Scratch doubles the functions below need in s->work. */
+/* Scratch doubles the functions below need in s->work (the larger scheme). */
 size_t plate_foac_work_size(const plate_model *s)
 {
     const int J = s->J;
+    const int P = s->nqx * s->nqz;
     size_t n = 0, k;
-    k = 2 * (size_t)(J); if (k > n) n = k;  /* free_mass_forces */
-    k = 2 * (size_t)(J); if (k > n) n = k;  /* prescribed_mass_forces */
-    k = (size_t)(J); if (k > n) n = k;  /* hub_torque */
-    k = 3 * (size_t)(J); if (k > n) n = k;  /* free_jacobian */
-    k = 0; if (k > n) n = k;  /* prescribed_jacobian */
-    k = 0; if (k > n) n = k;  /* kinetic_energy */
-    k = 0; if (k > n) n = k;  /* strain_energy */
-    k = 0; if (k > n) n = k;  /* hub_momentum */
-    (void)J;
+    k = 2 * (size_t)(J); if (k > n) n = k;  /* legendre free_mass_forces */
+    k = 2 * (size_t)(J); if (k > n) n = k;  /* legendre prescribed_mass_forces */
+    k = (size_t)(J); if (k > n) n = k;  /* legendre hub_torque */
+    k = 3 * (size_t)(J); if (k > n) n = k;  /* legendre free_jacobian */
+    k = 0; if (k > n) n = k;  /* legendre prescribed_jacobian */
+    k = 0; if (k > n) n = k;  /* legendre kinetic_energy */
+    k = 0; if (k > n) n = k;  /* legendre strain_energy */
+    k = 0; if (k > n) n = k;  /* legendre hub_momentum */
+    k = 2 * (size_t)(J); if (k > n) n = k;  /* quadrature free_mass_forces */
+    k = 2 * (size_t)(J); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
+    k = (size_t)(J); if (k > n) n = k;  /* quadrature hub_torque */
+    k = 3 * (size_t)(J); if (k > n) n = k;  /* quadrature free_jacobian */
+    k = 0; if (k > n) n = k;  /* quadrature prescribed_jacobian */
+    k = 0; if (k > n) n = k;  /* quadrature kinetic_energy */
+    k = 0; if (k > n) n = k;  /* quadrature strain_energy */
+    k = 0; if (k > n) n = k;  /* quadrature hub_momentum */
+    (void)J; (void)P;
     return n;
 }
 
+/* ---------------------------------------------------------------------------
+ * scheme "legendre"
+ */
 #ifndef WITHOUT_FREE_HUB
-/* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */
-void plate_foac_free_mass_forces(const plate_model *s, const double *q, const double *qd,
+static void legendre_free_mass_forces(const plate_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = s->J;
@@ -106,9 +122,7 @@ void plate_foac_free_mass_forces(const plate_model *s, const double *q, const do
     Q[0] = tau - R0;
 }
 
-/* Free hub: Jacobian of the residual r = M(q) vdot - Q at the accelerations
- * (Omegadot, qdd): Jq = dr/dq ((J+1) x J) and Jv = dr/d(Omega, qd) ((J+1) x (J+1)). */
-void plate_foac_free_jacobian(const plate_model *s, const double *q, const double *qd,
+static void legendre_free_jacobian(const plate_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = s->J;
@@ -183,8 +197,7 @@ void plate_foac_free_jacobian(const plate_model *s, const double *q, const doubl
 #endif
 
 #ifndef WITHOUT_PRESCRIBED
-/* Prescribed Omega(t): the q rows only, M (J x J) and Q - M[q][theta] Omegadot (J). */
-void plate_foac_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
+static void legendre_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = s->J;
@@ -224,8 +237,7 @@ void plate_foac_prescribed_mass_forces(const plate_model *s, const double *q, co
     for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
 }
 
-/* Drive torque a prescribed Omega(t) needs: the theta equation with qdd known. */
-double plate_foac_hub_torque(const plate_model *s, const double *q, const double *qd,
+static double legendre_hub_torque(const plate_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = s->J;
@@ -261,8 +273,7 @@ double plate_foac_hub_torque(const plate_model *s, const double *q, const double
     return M00 * Omegadot + dot(J, M0n, qdd) + R0;
 }
 
-/* Prescribed Omega(t): Jacobian of the q-row residuals at qdd: Jq = dr/dq, Jqd = dr/dqd (J x J). */
-void plate_foac_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
+static void legendre_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = s->J;
@@ -293,8 +304,7 @@ void plate_foac_prescribed_jacobian(const plate_model *s, const double *q, const
 }
 #endif
 
-/* Kinetic energy T (J). */
-double plate_foac_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
+static double legendre_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = s->J;
     (void)q; (void)qd; (void)Omega;
@@ -323,8 +333,7 @@ double plate_foac_kinetic_energy(const plate_model *s, const double *q, const do
     return E;
 }
 
-/* Strain energy U (J). */
-double plate_foac_strain_energy(const plate_model *s, const double *q)
+static double legendre_strain_energy(const plate_model *s, const double *q)
 {
     const int J = s->J;
     (void)q;
@@ -345,8 +354,7 @@ double plate_foac_strain_energy(const plate_model *s, const double *q)
     return E;
 }
 
-/* Hub angular momentum dT/dOmega (kg m^2/s). */
-double plate_foac_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
+static double legendre_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = s->J;
     (void)q; (void)qd; (void)Omega;
@@ -371,4 +379,326 @@ double plate_foac_hub_momentum(const plate_model *s, const double *q, const doub
     E += (-Omega*a*b*h*rho) * bilinear(J, s->xi_HX, q, q);
 
     return E;
+}
+
+/* ---------------------------------------------------------------------------
+ * scheme "quadrature"
+ */
+#ifndef WITHOUT_FREE_HUB
+static void quadrature_free_mass_forces(const plate_model *s, const double *q, const double *qd,
+                                   double Omega, double tau, double *M, double *Q)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)tau;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+    const double *tf2_mono_mat = s->tab[2]; (void)tf2_mono_mat;
+    const double *tf3_Omega_bil_q_qd = s->tab[3]; (void)tf3_Omega_bil_q_qd;
+    const double *tf4_OmegaOmega_gemv_q = s->tab[4]; (void)tf4_OmegaOmega_gemv_q;
+    const double *tf5_mono_gemv_q = s->tab[5]; (void)tf5_mono_gemv_q;
+    double *M0n = w; w += J;
+    memset(M0n, 0, sizeof(double) * (size_t)(J));
+    double *Rm = w; w += J;
+    memset(Rm, 0, sizeof(double) * (size_t)(J));
+
+    memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
+    double M00 = 0.0, R0 = 0.0;
+    /* fused: 1 * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
+    M00 += (1.0) * bilinear(J, tf0_mono_bil_q_q, q, q);
+    /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
+    axpy(J, 1.0, tf1_mono_vec, M0n);
+    /* fused: 1 * [(a*b*h*rho) psi_psi][mat] */
+    mat_add(J, 1.0, tf2_mono_mat, 0, M + (J + 1) + 1, J + 1);
+    /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
+    R0 += (Omega) * bilinear(J, tf3_Omega_bil_q_qd, q, qd);
+    /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omega*Omega, tf4_OmegaOmega_gemv_q, q, Rm);
+    /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][q] */
+    gemv_add(J, 1.0, tf5_mono_gemv_q, q, Rm);
+    /* hub_inertia: J_oh * 1[] */
+    M00 += J_oh;
+    /* rigid_body_inertia: a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    M00 += (1.0/3.0)*a*b*h*rho*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+
+    M[0] = M00;
+    for (int n = 0; n < J; ++n) {
+        M[1 + n] = M0n[n];
+        M[(size_t)(1 + n) * (J + 1)] = M0n[n];
+        Q[1 + n] = -Rm[n];
+    }
+    Q[0] = tau - R0;
+}
+
+static void quadrature_free_jacobian(const plate_model *s, const double *q, const double *qd,
+                                double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf3_Omega_bil_q_qd = s->tab[3]; (void)tf3_Omega_bil_q_qd;
+    const double *tf4_OmegaOmega_gemv_q = s->tab[4]; (void)tf4_OmegaOmega_gemv_q;
+    const double *tf5_mono_gemv_q = s->tab[5]; (void)tf5_mono_gemv_q;
+    const double *tf6_Omega_gemv_q = s->tab[6]; (void)tf6_Omega_gemv_q;
+    double *dr0_dq = w; w += J;
+    memset(dr0_dq, 0, sizeof(double) * (size_t)(J));
+    double *dr0_dqd = w; w += J;
+    memset(dr0_dqd, 0, sizeof(double) * (size_t)(J));
+    double *drm_dOmega = w; w += J;
+    memset(drm_dOmega, 0, sizeof(double) * (size_t)(J));
+
+    memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
+    memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
+    double dr0_dOmega = 0.0;
+    /* fused: Omegadot * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omegadot, tf3_Omega_bil_q_qd, q, dr0_dq);
+    /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][qd] */
+    gemv_add(J, Omega, tf3_Omega_bil_q_qd, qd, dr0_dq);
+    /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omega, tf3_Omega_bil_q_qd, q, dr0_dqd);
+    /* fused: 1 * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
+    dr0_dOmega += (1.0) * bilinear(J, tf3_Omega_bil_q_qd, q, qd);
+    /* fused: Omega * [(-2*a*b*h*rho) psi_psi + (2*R*b*h*rho) one_HX + (2*a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omega, tf6_Omega_gemv_q, q, drm_dOmega);
+    /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][mat] */
+    mat_add(J, Omega*Omega, tf4_OmegaOmega_gemv_q, 0, Jq + J, J);
+    /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][mat] */
+    mat_add(J, 1.0, tf5_mono_gemv_q, 0, Jq + J, J);
+
+    Jv[0] = dr0_dOmega;
+    for (int n = 0; n < J; ++n) {
+        Jq[n] = dr0_dq[n];
+        Jv[1 + n] = dr0_dqd[n];
+        Jv[(size_t)(1 + n) * (J + 1)] = drm_dOmega[n];
+    }
+}
+#endif
+
+#ifndef WITHOUT_PRESCRIBED
+static void quadrature_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
+                                         double Omega, double Omegadot, double *M, double *Q)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+    const double *tf2_mono_mat = s->tab[2]; (void)tf2_mono_mat;
+    const double *tf4_OmegaOmega_gemv_q = s->tab[4]; (void)tf4_OmegaOmega_gemv_q;
+    const double *tf5_mono_gemv_q = s->tab[5]; (void)tf5_mono_gemv_q;
+    double *Mm0 = w; w += J;
+    memset(Mm0, 0, sizeof(double) * (size_t)(J));
+    double *Rm = w; w += J;
+    memset(Rm, 0, sizeof(double) * (size_t)(J));
+
+    memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
+    /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
+    axpy(J, 1.0, tf1_mono_vec, Mm0);
+    /* fused: 1 * [(a*b*h*rho) psi_psi][mat] */
+    mat_add(J, 1.0, tf2_mono_mat, 0, M, J);
+    /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omega*Omega, tf4_OmegaOmega_gemv_q, q, Rm);
+    /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][q] */
+    gemv_add(J, 1.0, tf5_mono_gemv_q, q, Rm);
+
+    for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
+}
+
+static double quadrature_hub_torque(const plate_model *s, const double *q, const double *qd,
+                               const double *qdd, double Omega, double Omegadot)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+    const double *tf3_Omega_bil_q_qd = s->tab[3]; (void)tf3_Omega_bil_q_qd;
+    double *M0n = w; w += J;
+    memset(M0n, 0, sizeof(double) * (size_t)(J));
+
+    double M00 = 0.0, R0 = 0.0;
+    /* fused: 1 * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
+    M00 += (1.0) * bilinear(J, tf0_mono_bil_q_q, q, q);
+    /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
+    axpy(J, 1.0, tf1_mono_vec, M0n);
+    /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
+    R0 += (Omega) * bilinear(J, tf3_Omega_bil_q_qd, q, qd);
+    /* hub_inertia: J_oh * 1[] */
+    M00 += J_oh;
+    /* rigid_body_inertia: a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    M00 += (1.0/3.0)*a*b*h*rho*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+
+    return M00 * Omegadot + dot(J, M0n, qdd) + R0;
+}
+
+static void quadrature_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
+                                      double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf4_OmegaOmega_gemv_q = s->tab[4]; (void)tf4_OmegaOmega_gemv_q;
+    const double *tf5_mono_gemv_q = s->tab[5]; (void)tf5_mono_gemv_q;
+
+    memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
+    memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
+    /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][mat] */
+    mat_add(J, Omega*Omega, tf4_OmegaOmega_gemv_q, 0, Jq, J);
+    /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][mat] */
+    mat_add(J, 1.0, tf5_mono_gemv_q, 0, Jq, J);
+
+}
+#endif
+
+static double quadrature_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+    const double *tf7_mono_bil_qd_qd = s->tab[7]; (void)tf7_mono_bil_qd_qd;
+    const double *tf8_OmegaOmega_bil_q_q = s->tab[8]; (void)tf8_OmegaOmega_bil_q_q;
+
+    double E = 0.0;
+    /* fused: 1 * [(a*b*h*rho/2) psi_psi][qd,qd] */
+    E += (1.0) * bilinear(J, tf7_mono_bil_qd_qd, qd, qd);
+    /* fused: Omega * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][qd] */
+    E += (Omega) * dot(J, tf1_mono_vec, qd);
+    /* fused: Omega*Omega * [(a*b*h*rho/2) psi_psi + (-R*b*h*rho/2) one_HX + (-a*b*h*rho/2) xi_HX][q,q] */
+    E += (Omega*Omega) * bilinear(J, tf8_OmegaOmega_bil_q_q, q, q);
+    /* hub_inertia: J_oh*Omega**2/2 * 1[] */
+    E += (1.0/2.0)*J_oh*pow(Omega, 2);
+    /* rigid_body_inertia: Omega**2*a*b*h*rho*(3*R**2 + 3*R*a + a**2)/6 * 1[] */
+    E += (1.0/6.0)*pow(Omega, 2)*a*b*h*rho*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+
+    return E;
+}
+
+static double quadrature_strain_energy(const plate_model *s, const double *q)
+{
+    const int J = s->J;
+    (void)q;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf9_mono_bil_q_q = s->tab[9]; (void)tf9_mono_bil_q_q;
+
+    double E = 0.0;
+    /* fused: 1 * [(D*b/(2*a**3)) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (-D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/(2*b**3)) psi_yy_psi_yy][q,q] */
+    E += (1.0) * bilinear(J, tf9_mono_bil_q_q, q, q);
+
+    return E;
+}
+
+static double quadrature_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
+    const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
+
+    double E = 0.0;
+    /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][qd] */
+    E += (1.0) * dot(J, tf1_mono_vec, qd);
+    /* fused: Omega * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
+    E += (Omega) * bilinear(J, tf0_mono_bil_q_q, q, q);
+    /* hub_inertia: J_oh*Omega * 1[] */
+    E += J_oh*Omega;
+    /* rigid_body_inertia: Omega*a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    E += (1.0/3.0)*Omega*a*b*h*rho*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+
+    return E;
+}
+
+/* ---------------------------------------------------------------------------
+ * public entry points: the scheme the model was built with
+ */
+#define SCHEME(fn) (s->scheme == 1 ? quadrature_##fn : legendre_##fn)
+
+#ifndef WITHOUT_FREE_HUB
+/* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */
+void plate_foac_free_mass_forces(const plate_model *s, const double *q, const double *qd,
+                                   double Omega, double tau, double *M, double *Q)
+{
+    SCHEME(free_mass_forces)(s, q, qd, Omega, tau, M, Q);
+}
+
+/* Free hub: Jacobian of the residual r = M(q) vdot - Q at the accelerations
+ * (Omegadot, qdd): Jq = dr/dq ((J+1) x J) and Jv = dr/d(Omega, qd) ((J+1) x (J+1)). */
+void plate_foac_free_jacobian(const plate_model *s, const double *q, const double *qd,
+                                double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
+{
+    SCHEME(free_jacobian)(s, q, qd, Omega, Omegadot, qdd, Jq, Jv);
+}
+#endif
+
+#ifndef WITHOUT_PRESCRIBED
+/* Prescribed Omega(t): the q rows only, M (J x J) and Q - M[q][theta] Omegadot (J). */
+void plate_foac_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
+                                         double Omega, double Omegadot, double *M, double *Q)
+{
+    SCHEME(prescribed_mass_forces)(s, q, qd, Omega, Omegadot, M, Q);
+}
+
+/* Drive torque a prescribed Omega(t) needs: the theta equation with qdd known. */
+double plate_foac_hub_torque(const plate_model *s, const double *q, const double *qd,
+                               const double *qdd, double Omega, double Omegadot)
+{
+    return SCHEME(hub_torque)(s, q, qd, qdd, Omega, Omegadot);
+}
+
+/* Prescribed Omega(t): Jacobian of the q-row residuals at qdd: Jq = dr/dq, Jqd = dr/dqd (J x J). */
+void plate_foac_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
+                                      double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
+{
+    SCHEME(prescribed_jacobian)(s, q, qd, Omega, Omegadot, qdd, Jq, Jqd);
+}
+#endif
+
+/* Kinetic energy T (J). */
+double plate_foac_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
+{
+    return SCHEME(kinetic_energy)(s, q, qd, Omega);
+}
+
+/* Strain energy U (J). */
+double plate_foac_strain_energy(const plate_model *s, const double *q)
+{
+    return SCHEME(strain_energy)(s, q);
+}
+
+/* Hub angular momentum dT/dOmega (kg m^2/s). */
+double plate_foac_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
+{
+    return SCHEME(hub_momentum)(s, q, qd, Omega);
 }

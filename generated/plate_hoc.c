@@ -20,6 +20,11 @@
  * Generalized coordinates (theta, q[0..J-1]), velocities v = (Omega, qd),
  * Lagrange's equations M(q) dv/dt = Q(q, qd, Omega, tau).
  *
+ * Two contraction schemes evaluate the same records (s->scheme picks one at
+ * model build, by operation count): 0 "legendre" (rank-3/4 arrays through
+ * their Legendre factorization), 1 "quadrature" (fields at Gauss points,
+ * dense arrays fused; tables in s->tab, listed in plate_hoc.json).
+ *
  * Define WITHOUT_FREE_HUB or WITHOUT_PRESCRIBED to leave out the motion a
  * scene does not use.
  */
@@ -28,26 +33,37 @@
 #include "plate_hoc.h"
 #include "contract.h"
 
-/* Scratch doubles the functions below need in s->work. */
+/* Scratch doubles the functions below need in s->work (the larger scheme). */
 size_t plate_hoc_work_size(const plate_model *s)
 {
     const int J = s->J;
+    const int P = s->nqx * s->nqz;
     size_t n = 0, k;
-    k = 2 * (size_t)(J) + 3 * (size_t)(s->P_HX_HX) + 2 * (size_t)(s->P_HX_HX * J) + (size_t)(s->P_HY_HY) + 2 * (size_t)(s->P_HY_HY * J) + 5 * (size_t)(s->P_psi_HX) + 2 * (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* free_mass_forces */
-    k = 2 * (size_t)(J) + 2 * (size_t)(s->P_HX_HX) + 2 * (size_t)(s->P_HX_HX * J) + (size_t)(s->P_HY_HY) + 2 * (size_t)(s->P_HY_HY * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* prescribed_mass_forces */
-    k = (size_t)(J) + 2 * (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 3 * (size_t)(s->P_psi_HX) + 2 * (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* hub_torque */
-    k = 3 * (size_t)(J) + 4 * (size_t)(s->P_HX_HX) + 3 * (size_t)(s->P_HX_HX * J) + 2 * (size_t)(s->P_HY_HY) + 3 * (size_t)(s->P_HY_HY * J) + 6 * (size_t)(s->P_psi_HX) + 3 * (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* free_jacobian */
-    k = 3 * (size_t)(s->P_HX_HX) + 3 * (size_t)(s->P_HX_HX * J) + 2 * (size_t)(s->P_HY_HY) + 3 * (size_t)(s->P_HY_HY * J) + 2 * (size_t)(s->P_psi_HX) + 2 * (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* prescribed_jacobian */
-    k = 2 * (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + (size_t)(s->P_HY_HY) + (size_t)(s->P_HY_HY * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* kinetic_energy */
-    k = 0; if (k > n) n = k;  /* strain_energy */
-    k = (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* hub_momentum */
-    (void)J;
+    k = 2 * (size_t)(J) + 3 * (size_t)(s->P_HX_HX) + 2 * (size_t)(s->P_HX_HX * J) + (size_t)(s->P_HY_HY) + 2 * (size_t)(s->P_HY_HY * J) + 5 * (size_t)(s->P_psi_HX) + 2 * (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre free_mass_forces */
+    k = 2 * (size_t)(J) + 2 * (size_t)(s->P_HX_HX) + 2 * (size_t)(s->P_HX_HX * J) + (size_t)(s->P_HY_HY) + 2 * (size_t)(s->P_HY_HY * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre prescribed_mass_forces */
+    k = (size_t)(J) + 2 * (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 3 * (size_t)(s->P_psi_HX) + 2 * (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre hub_torque */
+    k = 3 * (size_t)(J) + 4 * (size_t)(s->P_HX_HX) + 3 * (size_t)(s->P_HX_HX * J) + 2 * (size_t)(s->P_HY_HY) + 3 * (size_t)(s->P_HY_HY * J) + 6 * (size_t)(s->P_psi_HX) + 3 * (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre free_jacobian */
+    k = 3 * (size_t)(s->P_HX_HX) + 3 * (size_t)(s->P_HX_HX * J) + 2 * (size_t)(s->P_HY_HY) + 3 * (size_t)(s->P_HY_HY * J) + 2 * (size_t)(s->P_psi_HX) + 2 * (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre prescribed_jacobian */
+    k = 2 * (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + (size_t)(s->P_HY_HY) + (size_t)(s->P_HY_HY * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre kinetic_energy */
+    k = 0; if (k > n) n = k;  /* legendre strain_energy */
+    k = (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre hub_momentum */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 6 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + 4 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_mass_forces */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 6 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + 4 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + (size_t)(J) + 4 * (size_t)(P) + 5 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature hub_torque */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 3 * (size_t)(J) + 10 * (size_t)(P) + 9 * (size_t)(s->Nx * P) + 6 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_jacobian */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 7 * (size_t)(P) + 8 * (size_t)(s->Nx * P) + 6 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_jacobian */
+    k = 5 * (size_t)(P) + 5 * (size_t)(s->Nx * P) + 3 * (size_t)(s->Ny * P); if (k > n) n = k;  /* quadrature kinetic_energy */
+    k = 0; if (k > n) n = k;  /* quadrature strain_energy */
+    k = 4 * (size_t)(P) + 5 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature hub_momentum */
+    (void)J; (void)P;
     return n;
 }
 
+/* ---------------------------------------------------------------------------
+ * scheme "legendre"
+ */
 #ifndef WITHOUT_FREE_HUB
-/* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */
-void plate_hoc_free_mass_forces(const plate_model *s, const double *q, const double *qd,
+static void legendre_free_mass_forces(const plate_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = s->J;
@@ -170,9 +186,7 @@ void plate_hoc_free_mass_forces(const plate_model *s, const double *q, const dou
     Q[0] = tau - R0;
 }
 
-/* Free hub: Jacobian of the residual r = M(q) vdot - Q at the accelerations
- * (Omegadot, qdd): Jq = dr/dq ((J+1) x J) and Jv = dr/d(Omega, qd) ((J+1) x (J+1)). */
-void plate_hoc_free_jacobian(const plate_model *s, const double *q, const double *qd,
+static void legendre_free_jacobian(const plate_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = s->J;
@@ -355,8 +369,7 @@ void plate_hoc_free_jacobian(const plate_model *s, const double *q, const double
 #endif
 
 #ifndef WITHOUT_PRESCRIBED
-/* Prescribed Omega(t): the q rows only, M (J x J) and Q - M[q][theta] Omegadot (J). */
-void plate_hoc_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
+static void legendre_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = s->J;
@@ -444,8 +457,7 @@ void plate_hoc_prescribed_mass_forces(const plate_model *s, const double *q, con
     for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
 }
 
-/* Drive torque a prescribed Omega(t) needs: the theta equation with qdd known. */
-double plate_hoc_hub_torque(const plate_model *s, const double *q, const double *qd,
+static double legendre_hub_torque(const plate_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = s->J;
@@ -511,8 +523,7 @@ double plate_hoc_hub_torque(const plate_model *s, const double *q, const double 
     return M00 * Omegadot + dot(J, M0n, qdd) + R0;
 }
 
-/* Prescribed Omega(t): Jacobian of the q-row residuals at qdd: Jq = dr/dq, Jqd = dr/dqd (J x J). */
-void plate_hoc_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
+static void legendre_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = s->J;
@@ -613,8 +624,7 @@ void plate_hoc_prescribed_jacobian(const plate_model *s, const double *q, const 
 }
 #endif
 
-/* Kinetic energy T (J). */
-double plate_hoc_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
+static double legendre_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = s->J;
     (void)q; (void)qd; (void)Omega;
@@ -679,8 +689,7 @@ double plate_hoc_kinetic_energy(const plate_model *s, const double *q, const dou
     return E;
 }
 
-/* Strain energy U (J). */
-double plate_hoc_strain_energy(const plate_model *s, const double *q)
+static double legendre_strain_energy(const plate_model *s, const double *q)
 {
     const int J = s->J;
     (void)q;
@@ -701,8 +710,7 @@ double plate_hoc_strain_energy(const plate_model *s, const double *q)
     return E;
 }
 
-/* Hub angular momentum dT/dOmega (kg m^2/s). */
-double plate_hoc_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
+static double legendre_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = s->J;
     (void)q; (void)qd; (void)Omega;
@@ -751,4 +759,861 @@ double plate_hoc_hub_momentum(const plate_model *s, const double *q, const doubl
     E += ((1.0/4.0)*Omega*b*h*rho/a) * pair_ss(s->P_HX_HX, s->HX_HX_norm, p_HX_HX_F_q_q, p_HX_HX_F_q_q);
 
     return E;
+}
+
+/* ---------------------------------------------------------------------------
+ * scheme "quadrature"
+ */
+#ifndef WITHOUT_FREE_HUB
+static void quadrature_free_mass_forces(const plate_model *s, const double *q, const double *qd,
+                                   double Omega, double tau, double *M, double *Q)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)tau;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tW = s->tab[2]; (void)tW;
+    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
+    const double *tf11_mono_mat = s->tab[11]; (void)tf11_mono_mat;
+    const double *tf12_Omega_bil_q_qd = s->tab[12]; (void)tf12_Omega_bil_q_qd;
+    const double *tf13_OmegaOmega_gemv_q = s->tab[13]; (void)tf13_OmegaOmega_gemv_q;
+    const double *tf14_mono_gemv_q = s->tab[14]; (void)tf14_mono_gemv_q;
+    const double *tf9_mono_bil_q_q = s->tab[9]; (void)tf9_mono_bil_q_q;
+    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
+    const double *tx_psi = s->tab[4]; (void)tx_psi;
+    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
+    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
+    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
+    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += s->Nx * P;
+    double *c_k_HX_0_q_q = w; w += P;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_q = w; w += s->Ny * P;
+    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *c_k_HX_0_qd_qd = w; w += P;
+    double *c_k_HX_0_qd_q = w; w += P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *f_qd_txP_psi_tz_psi = w; w += P;
+    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_qd = w; w += s->Ny * P;
+    double *c_k_HY_0_qd_qd = w; w += P;
+    double *M0n = w; w += J;
+    memset(M0n, 0, sizeof(double) * (size_t)(J));
+    double *qs_fw = w; w += s->nqx * s->nqz;
+    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
+    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
+    double *Rm = w; w += J;
+    memset(Rm, 0, sizeof(double) * (size_t)(J));
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_d_zeta_psi, k_HY_0_qd);
+    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+
+    memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
+    double M00 = 0.0, R0 = 0.0;
+    /* fused: 1 * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
+    M00 += (1.0) * bilinear(J, tf9_mono_bil_q_q, q, q);
+    /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
+    axpy(J, 1.0, tf10_mono_vec, M0n);
+    /* fused: 1 * [(a*b*h*rho) psi_psi][mat] */
+    mat_add(J, 1.0, tf11_mono_mat, 0, M + (J + 1) + 1, J + 1);
+    /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
+    R0 += (Omega) * bilinear(J, tf12_Omega_bil_q_qd, q, qd);
+    /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omega*Omega, tf13_OmegaOmega_gemv_q, q, Rm);
+    /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][q] */
+    gemv_add(J, 1.0, tf14_mono_gemv_q, q, Rm);
+    /* hub_inertia: J_oh * 1[] */
+    M00 += J_oh;
+    /* rigid_body_inertia: a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    M00 += (1.0/3.0)*a*b*h*rho*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+    /* foreshortening_centrifugal: b*h*rho/(4*a) * HX_HX[q,q,q,q] */
+    M00 += ((1.0/4.0)*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_q_q);
+    /* foreshortening_coriolis: b*h*rho/2 * psi_HX[n,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[q,n,q] */
+    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, M0n);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,q] */
+    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_q, 1, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[q,qd,qd] */
+    R0 += (-b*h*rho) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_qd_qd);
+    /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[q,q,q,qd] */
+    R0 += (Omega*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
+    /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,q,qd] */
+    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,q] */
+    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*Omega*b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
+    /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,q,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -1.0/2.0*pow(Omega, 2)*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,qd,qd] */
+    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,qd,qd] */
+    q_weight(P, tW, c_k_HY_0_qd_qd, NULL, qs_fw);
+    q_vx(s->Nx, s->Ny, s->nqx, s->nqz, a*h*rho/b, qs_fw, k_HY_0_q, tx_d_zeta_psi, qs_tmp, Rm);
+
+    M[0] = M00;
+    for (int n = 0; n < J; ++n) {
+        M[1 + n] = M0n[n];
+        M[(size_t)(1 + n) * (J + 1)] = M0n[n];
+        Q[1 + n] = -Rm[n];
+    }
+    Q[0] = tau - R0;
+}
+
+static void quadrature_free_jacobian(const plate_model *s, const double *q, const double *qd,
+                                double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tW = s->tab[2]; (void)tW;
+    const double *tf12_Omega_bil_q_qd = s->tab[12]; (void)tf12_Omega_bil_q_qd;
+    const double *tf13_OmegaOmega_gemv_q = s->tab[13]; (void)tf13_OmegaOmega_gemv_q;
+    const double *tf14_mono_gemv_q = s->tab[14]; (void)tf14_mono_gemv_q;
+    const double *tf15_Omega_gemv_q = s->tab[15]; (void)tf15_Omega_gemv_q;
+    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
+    const double *tx_psi = s->tab[4]; (void)tx_psi;
+    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
+    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
+    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
+    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_qdd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qdd = w; w += P;
+    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *c_k_HX_0_qd_qd = w; w += P;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *k_HX_0_qdd = w; w += s->Nx * P;
+    double *zc_qdd_tz_psi = w; w += s->Nx * P;
+    double *f_qdd_txP_psi_tz_psi = w; w += P;
+    double *c_k_HX_0_q_q = w; w += P;
+    double *c_k_HX_0_qd_q = w; w += P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *f_qd_txP_psi_tz_psi = w; w += P;
+    double *c_k_HX_0_qdd_q = w; w += P;
+    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_q = w; w += s->Ny * P;
+    double *xc_qdd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *c_k_HY_0_q_qdd = w; w += P;
+    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_qd = w; w += s->Ny * P;
+    double *c_k_HY_0_qd_qd = w; w += P;
+    double *k_HY_0_qdd = w; w += s->Ny * P;
+    double *dr0_dq = w; w += J;
+    memset(dr0_dq, 0, sizeof(double) * (size_t)(J));
+    double *qs_fw = w; w += s->nqx * s->nqz;
+    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
+    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
+    double *dr0_dqd = w; w += J;
+    memset(dr0_dqd, 0, sizeof(double) * (size_t)(J));
+    double *drm_dOmega = w; w += J;
+    memset(drm_dOmega, 0, sizeof(double) * (size_t)(J));
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qdd, zc_qdd_tz_d_xi_psi);
+    q_field(s->Nx, P, zc_qdd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qdd);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_d_xi_psi, k_HX_0_qdd);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qdd, xc_qdd_tx_d_zeta_psi);
+    q_field(s->Ny, P, xc_qdd_tx_d_zeta_psi, k_HY_0_q, c_k_HY_0_q_qdd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_d_zeta_psi, k_HY_0_qd);
+    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qdd_tx_d_zeta_psi, k_HY_0_qdd);
+
+    memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
+    memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
+    double dr0_dOmega = 0.0;
+    /* fused: Omegadot * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omegadot, tf12_Omega_bil_q_qd, q, dr0_dq);
+    /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][qd] */
+    gemv_add(J, Omega, tf12_Omega_bil_q_qd, qd, dr0_dq);
+    /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omega, tf12_Omega_bil_q_qd, q, dr0_dqd);
+    /* fused: 1 * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
+    dr0_dOmega += (1.0) * bilinear(J, tf12_Omega_bil_q_qd, q, qd);
+    /* fused: Omega * [(-2*a*b*h*rho) psi_psi + (2*R*b*h*rho) one_HX + (2*a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omega, tf15_Omega_gemv_q, q, drm_dOmega);
+    /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][mat] */
+    mat_add(J, Omega*Omega, tf13_OmegaOmega_gemv_q, 0, Jq + J, J);
+    /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][mat] */
+    mat_add(J, 1.0, tf14_mono_gemv_q, 0, Jq + J, J);
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[n,q,qdd] */
+    q_weight(P, tW, c_k_HX_0_q_qdd, NULL, qs_fw);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[n,qd,qd] */
+    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[q,n,qdd] */
+    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, k_HX_0_qdd, tz_d_xi_psi, qs_tmp, dr0_dq);
+    /* foreshortening_coriolis: b*h*rho * psi_HX[qdd,n,q] */
+    q_weight(P, tW, f_qdd_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
+    /* foreshortening_centrifugal: Omegadot*b*h*rho/a * HX_HX[n,q,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omegadot*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
+    /* foreshortening_centrifugal: 2*Omega*b*h*rho/a * HX_HX[n,q,q,qd] */
+    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
+    /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[n,qd,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omega*b*h*rho/a, qs_fw, k_HX_0_qd, tz_d_xi_psi, qs_tmp, dr0_dq);
+    /* foreshortening_coriolis: -2*b*h*rho * psi_HX[q,n,qd] */
+    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*b*h*rho, qs_fw, k_HX_0_qd, tz_d_xi_psi, qs_tmp, dr0_dqd);
+    /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[n,q,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omega*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dqd);
+    /* foreshortening_centrifugal: b*h*rho/a * HX_HX[q,q,q,qd] */
+    dr0_dOmega += (b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
+    /* foreshortening_coriolis: 2*b*h*rho * psi_HX[m,q,qd] */
+    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
+    /* foreshortening_coriolis: -2*b*h*rho * psi_HX[qd,m,q] */
+    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, drm_dOmega);
+    /* foreshortening_centrifugal: -Omega*b*h*rho/a * HX_HX[m,q,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -Omega*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, drm_dOmega);
+    /* foreshortening_coriolis: Omegadot*b*h*rho * psi_HX[m,n,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,qd] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[n,m,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[q,m,n] */
+    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,n] */
+    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,n,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -1.0/2.0*pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_centrifugal: -Omega**2*b*h*rho/a * HX_HX[m,q,n,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, Jq + J, J);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,q,qdd] */
+    q_weight(P, tW, c_k_HX_0_qdd_q, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,qd,qd] */
+    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,qdd] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,q,qdd] */
+    q_weight(P, tW, c_k_HY_0_q_qdd, NULL, qs_fw);
+    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,qd,qd] */
+    q_weight(P, tW, c_k_HY_0_qd_qd, NULL, qs_fw);
+    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,qdd] */
+    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qdd, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq + J, J);
+    /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[n,m,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    /* foreshortening_inertia_x: 2*b*h*rho/a * HX_HX[m,q,n,qd] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    /* foreshortening_inertia_y: 2*a*h*rho/b * HY_HY[m,q,n,qd] */
+    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qd, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, 2*a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+
+    Jv[0] = dr0_dOmega;
+    for (int n = 0; n < J; ++n) {
+        Jq[n] = dr0_dq[n];
+        Jv[1 + n] = dr0_dqd[n];
+        Jv[(size_t)(1 + n) * (J + 1)] = drm_dOmega[n];
+    }
+}
+#endif
+
+#ifndef WITHOUT_PRESCRIBED
+static void quadrature_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
+                                         double Omega, double Omegadot, double *M, double *Q)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tW = s->tab[2]; (void)tW;
+    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
+    const double *tf11_mono_mat = s->tab[11]; (void)tf11_mono_mat;
+    const double *tf13_OmegaOmega_gemv_q = s->tab[13]; (void)tf13_OmegaOmega_gemv_q;
+    const double *tf14_mono_gemv_q = s->tab[14]; (void)tf14_mono_gemv_q;
+    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
+    const double *tx_psi = s->tab[4]; (void)tx_psi;
+    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
+    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
+    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
+    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += s->Nx * P;
+    double *c_k_HX_0_q_q = w; w += P;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_q = w; w += s->Ny * P;
+    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *f_qd_txP_psi_tz_psi = w; w += P;
+    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *c_k_HX_0_qd_qd = w; w += P;
+    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_qd = w; w += s->Ny * P;
+    double *c_k_HY_0_qd_qd = w; w += P;
+    double *Mm0 = w; w += J;
+    memset(Mm0, 0, sizeof(double) * (size_t)(J));
+    double *qs_fw = w; w += s->nqx * s->nqz;
+    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
+    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
+    double *Rm = w; w += J;
+    memset(Rm, 0, sizeof(double) * (size_t)(J));
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
+    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_d_zeta_psi, k_HY_0_qd);
+    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+
+    memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
+    /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
+    axpy(J, 1.0, tf10_mono_vec, Mm0);
+    /* fused: 1 * [(a*b*h*rho) psi_psi][mat] */
+    mat_add(J, 1.0, tf11_mono_mat, 0, M, J);
+    /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][q] */
+    gemv_add(J, Omega*Omega, tf13_OmegaOmega_gemv_q, q, Rm);
+    /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][q] */
+    gemv_add(J, 1.0, tf14_mono_gemv_q, q, Rm);
+    /* foreshortening_coriolis: b*h*rho/2 * psi_HX[m,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[q,m,q] */
+    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Mm0);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, M, J);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,q] */
+    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_q, 1, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 1, M, J);
+    /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,q,qd] */
+    q_weight(P, tW, c_k_HX_0_q_qd, NULL, qs_fw);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,q] */
+    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*Omega*b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
+    /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,q,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -1.0/2.0*pow(Omega, 2)*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,qd,qd] */
+    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,qd,qd] */
+    q_weight(P, tW, c_k_HY_0_qd_qd, NULL, qs_fw);
+    q_vx(s->Nx, s->Ny, s->nqx, s->nqz, a*h*rho/b, qs_fw, k_HY_0_q, tx_d_zeta_psi, qs_tmp, Rm);
+
+    for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
+}
+
+static double quadrature_hub_torque(const plate_model *s, const double *q, const double *qd,
+                               const double *qdd, double Omega, double Omegadot)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tW = s->tab[2]; (void)tW;
+    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
+    const double *tf12_Omega_bil_q_qd = s->tab[12]; (void)tf12_Omega_bil_q_qd;
+    const double *tf9_mono_bil_q_q = s->tab[9]; (void)tf9_mono_bil_q_q;
+    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_psi = s->tab[4]; (void)tx_psi;
+    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
+    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
+    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += s->Nx * P;
+    double *c_k_HX_0_q_q = w; w += P;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *c_k_HX_0_qd_qd = w; w += P;
+    double *c_k_HX_0_qd_q = w; w += P;
+    double *M0n = w; w += J;
+    memset(M0n, 0, sizeof(double) * (size_t)(J));
+    double *qs_fw = w; w += s->nqx * s->nqz;
+    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
+    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+
+    double M00 = 0.0, R0 = 0.0;
+    /* fused: 1 * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
+    M00 += (1.0) * bilinear(J, tf9_mono_bil_q_q, q, q);
+    /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
+    axpy(J, 1.0, tf10_mono_vec, M0n);
+    /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
+    R0 += (Omega) * bilinear(J, tf12_Omega_bil_q_qd, q, qd);
+    /* hub_inertia: J_oh * 1[] */
+    M00 += J_oh;
+    /* rigid_body_inertia: a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    M00 += (1.0/3.0)*a*b*h*rho*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+    /* foreshortening_centrifugal: b*h*rho/(4*a) * HX_HX[q,q,q,q] */
+    M00 += ((1.0/4.0)*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_q_q);
+    /* foreshortening_coriolis: b*h*rho/2 * psi_HX[n,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[q,n,q] */
+    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, M0n);
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[q,qd,qd] */
+    R0 += (-b*h*rho) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_qd_qd);
+    /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[q,q,q,qd] */
+    R0 += (Omega*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
+
+    return M00 * Omegadot + dot(J, M0n, qdd) + R0;
+}
+
+static void quadrature_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
+                                      double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tW = s->tab[2]; (void)tW;
+    const double *tf13_OmegaOmega_gemv_q = s->tab[13]; (void)tf13_OmegaOmega_gemv_q;
+    const double *tf14_mono_gemv_q = s->tab[14]; (void)tf14_mono_gemv_q;
+    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
+    const double *tx_psi = s->tab[4]; (void)tx_psi;
+    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
+    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
+    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
+    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *f_qd_txP_psi_tz_psi = w; w += P;
+    double *c_k_HX_0_q_q = w; w += P;
+    double *zc_qdd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qdd = w; w += P;
+    double *c_k_HX_0_qd_qd = w; w += P;
+    double *k_HX_0_qdd = w; w += s->Nx * P;
+    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_q = w; w += s->Ny * P;
+    double *xc_qdd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *c_k_HY_0_q_qdd = w; w += P;
+    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_qd = w; w += s->Ny * P;
+    double *c_k_HY_0_qd_qd = w; w += P;
+    double *k_HY_0_qdd = w; w += s->Ny * P;
+    double *qs_fw = w; w += s->nqx * s->nqz;
+    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
+    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qdd, zc_qdd_tz_d_xi_psi);
+    q_field(s->Nx, P, zc_qdd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qdd);
+    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_d_xi_psi, k_HX_0_qdd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qdd, xc_qdd_tx_d_zeta_psi);
+    q_field(s->Ny, P, xc_qdd_tx_d_zeta_psi, k_HY_0_q, c_k_HY_0_q_qdd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_d_zeta_psi, k_HY_0_qd);
+    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qdd_tx_d_zeta_psi, k_HY_0_qdd);
+
+    memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
+    memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
+    /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][mat] */
+    mat_add(J, Omega*Omega, tf13_OmegaOmega_gemv_q, 0, Jq, J);
+    /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][mat] */
+    mat_add(J, 1.0, tf14_mono_gemv_q, 0, Jq, J);
+    /* foreshortening_coriolis: Omegadot*b*h*rho * psi_HX[m,n,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,qd] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[n,m,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[q,m,n] */
+    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,n] */
+    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,n,q,q] */
+    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -1.0/2.0*pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_centrifugal: -Omega**2*b*h*rho/a * HX_HX[m,q,n,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, Jq, J);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,q,qdd] */
+    q_weight(P, tW, c_k_HX_0_q_qdd, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,qd,qd] */
+    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,qdd] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,q,qdd] */
+    q_weight(P, tW, c_k_HY_0_q_qdd, NULL, qs_fw);
+    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,qd,qd] */
+    q_weight(P, tW, c_k_HY_0_qd_qd, NULL, qs_fw);
+    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,qdd] */
+    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qdd, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq, J);
+    /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jqd, J);
+    /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[n,m,q] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    /* foreshortening_inertia_x: 2*b*h*rho/a * HX_HX[m,q,n,qd] */
+    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jqd, J);
+    /* foreshortening_inertia_y: 2*a*h*rho/b * HY_HY[m,q,n,qd] */
+    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qd, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, 2*a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jqd, J);
+
+}
+#endif
+
+static double quadrature_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tW = s->tab[2]; (void)tW;
+    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
+    const double *tf16_mono_bil_qd_qd = s->tab[16]; (void)tf16_mono_bil_qd_qd;
+    const double *tf17_OmegaOmega_bil_q_q = s->tab[17]; (void)tf17_OmegaOmega_bil_q_q;
+    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
+    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
+    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
+    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *f_qd_txP_psi_tz_psi = w; w += P;
+    double *c_k_HX_0_q_q = w; w += P;
+    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *k_HY_0_q = w; w += s->Ny * P;
+    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *c_k_HY_0_q_qd = w; w += P;
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
+    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
+    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_q, c_k_HY_0_q_qd);
+
+    double E = 0.0;
+    /* fused: 1 * [(a*b*h*rho/2) psi_psi][qd,qd] */
+    E += (1.0) * bilinear(J, tf16_mono_bil_qd_qd, qd, qd);
+    /* fused: Omega * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][qd] */
+    E += (Omega) * dot(J, tf10_mono_vec, qd);
+    /* fused: Omega*Omega * [(a*b*h*rho/2) psi_psi + (-R*b*h*rho/2) one_HX + (-a*b*h*rho/2) xi_HX][q,q] */
+    E += (Omega*Omega) * bilinear(J, tf17_OmegaOmega_bil_q_q, q, q);
+    /* hub_inertia: J_oh*Omega**2/2 * 1[] */
+    E += (1.0/2.0)*J_oh*pow(Omega, 2);
+    /* rigid_body_inertia: Omega**2*a*b*h*rho*(3*R**2 + 3*R*a + a**2)/6 * 1[] */
+    E += (1.0/6.0)*pow(Omega, 2)*a*b*h*rho*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+    /* foreshortening_coriolis: -Omega*b*h*rho * psi_HX[q,q,qd] */
+    E += (-Omega*b*h*rho) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_q_qd);
+    /* foreshortening_coriolis: Omega*b*h*rho/2 * psi_HX[qd,q,q] */
+    E += ((1.0/2.0)*Omega*b*h*rho) * q_ss(P, tW, f_qd_txP_psi_tz_psi, c_k_HX_0_q_q);
+    /* foreshortening_centrifugal: Omega**2*b*h*rho/(8*a) * HX_HX[q,q,q,q] */
+    E += ((1.0/8.0)*pow(Omega, 2)*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_q_q);
+    /* foreshortening_inertia_x: b*h*rho/(2*a) * HX_HX[q,qd,q,qd] */
+    E += ((1.0/2.0)*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_qd, c_k_HX_0_q_qd);
+    /* foreshortening_inertia_y: a*h*rho/(2*b) * HY_HY[q,qd,q,qd] */
+    E += ((1.0/2.0)*a*h*rho/b) * q_ss(P, tW, c_k_HY_0_q_qd, c_k_HY_0_q_qd);
+
+    return E;
+}
+
+static double quadrature_strain_energy(const plate_model *s, const double *q)
+{
+    const int J = s->J;
+    (void)q;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tf18_mono_bil_q_q = s->tab[18]; (void)tf18_mono_bil_q_q;
+
+    double E = 0.0;
+    /* fused: 1 * [(D*b/(2*a**3)) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (-D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/(2*b**3)) psi_yy_psi_yy][q,q] */
+    E += (1.0) * bilinear(J, tf18_mono_bil_q_q, q, q);
+
+    return E;
+}
+
+static double quadrature_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
+{
+    const int J = s->J;
+    (void)q; (void)qd; (void)Omega;
+    const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
+    double *w = s->work;
+    (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
+    const int P = s->nqx * s->nqz;
+    (void)P;
+    const double *tW = s->tab[2]; (void)tW;
+    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
+    const double *tf9_mono_bil_q_q = s->tab[9]; (void)tf9_mono_bil_q_q;
+    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
+    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *f_qd_txP_psi_tz_psi = w; w += P;
+    double *c_k_HX_0_q_q = w; w += P;
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
+    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+
+    double E = 0.0;
+    /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][qd] */
+    E += (1.0) * dot(J, tf10_mono_vec, qd);
+    /* fused: Omega * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
+    E += (Omega) * bilinear(J, tf9_mono_bil_q_q, q, q);
+    /* hub_inertia: J_oh*Omega * 1[] */
+    E += J_oh*Omega;
+    /* rigid_body_inertia: Omega*a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
+    E += (1.0/3.0)*Omega*a*b*h*rho*(3*pow(R, 2) + 3*R*a + pow(a, 2));
+    /* foreshortening_coriolis: -b*h*rho * psi_HX[q,q,qd] */
+    E += (-b*h*rho) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_q_qd);
+    /* foreshortening_coriolis: b*h*rho/2 * psi_HX[qd,q,q] */
+    E += ((1.0/2.0)*b*h*rho) * q_ss(P, tW, f_qd_txP_psi_tz_psi, c_k_HX_0_q_q);
+    /* foreshortening_centrifugal: Omega*b*h*rho/(4*a) * HX_HX[q,q,q,q] */
+    E += ((1.0/4.0)*Omega*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_q_q);
+
+    return E;
+}
+
+/* ---------------------------------------------------------------------------
+ * public entry points: the scheme the model was built with
+ */
+#define SCHEME(fn) (s->scheme == 1 ? quadrature_##fn : legendre_##fn)
+
+#ifndef WITHOUT_FREE_HUB
+/* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */
+void plate_hoc_free_mass_forces(const plate_model *s, const double *q, const double *qd,
+                                   double Omega, double tau, double *M, double *Q)
+{
+    SCHEME(free_mass_forces)(s, q, qd, Omega, tau, M, Q);
+}
+
+/* Free hub: Jacobian of the residual r = M(q) vdot - Q at the accelerations
+ * (Omegadot, qdd): Jq = dr/dq ((J+1) x J) and Jv = dr/d(Omega, qd) ((J+1) x (J+1)). */
+void plate_hoc_free_jacobian(const plate_model *s, const double *q, const double *qd,
+                                double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
+{
+    SCHEME(free_jacobian)(s, q, qd, Omega, Omegadot, qdd, Jq, Jv);
+}
+#endif
+
+#ifndef WITHOUT_PRESCRIBED
+/* Prescribed Omega(t): the q rows only, M (J x J) and Q - M[q][theta] Omegadot (J). */
+void plate_hoc_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
+                                         double Omega, double Omegadot, double *M, double *Q)
+{
+    SCHEME(prescribed_mass_forces)(s, q, qd, Omega, Omegadot, M, Q);
+}
+
+/* Drive torque a prescribed Omega(t) needs: the theta equation with qdd known. */
+double plate_hoc_hub_torque(const plate_model *s, const double *q, const double *qd,
+                               const double *qdd, double Omega, double Omegadot)
+{
+    return SCHEME(hub_torque)(s, q, qd, qdd, Omega, Omegadot);
+}
+
+/* Prescribed Omega(t): Jacobian of the q-row residuals at qdd: Jq = dr/dq, Jqd = dr/dqd (J x J). */
+void plate_hoc_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
+                                      double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
+{
+    SCHEME(prescribed_jacobian)(s, q, qd, Omega, Omegadot, qdd, Jq, Jqd);
+}
+#endif
+
+/* Kinetic energy T (J). */
+double plate_hoc_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
+{
+    return SCHEME(kinetic_energy)(s, q, qd, Omega);
+}
+
+/* Strain energy U (J). */
+double plate_hoc_strain_energy(const plate_model *s, const double *q)
+{
+    return SCHEME(strain_energy)(s, q);
+}
+
+/* Hub angular momentum dT/dOmega (kg m^2/s). */
+double plate_hoc_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
+{
+    return SCHEME(hub_momentum)(s, q, qd, Omega);
 }

@@ -23,6 +23,7 @@ from derive import coefficients as C
 from derive.kernels import kernel_from_json
 
 from . import build as _build
+from . import schemes as _schemes
 from .scene import Hub
 
 MOTIONS = ("free", "prescribed")
@@ -82,7 +83,7 @@ class Model:
     """Generated kernels of one variant with their coefficient arrays filled in."""
 
     def __init__(self, body, hub: Hub, Nx: int, Ny: int, effects, motion: str, tip=None, damping=None,
-                 extended: bool | None = None):
+                 extended: bool | None = None, scheme: str | None = None):
         from . import extensions as X
         structure = X.structure_of(body, hub, tip, damping, extended)
         if motion not in MOTIONS:
@@ -97,7 +98,8 @@ class Model:
         self.ffi, self.lib = self.module.ffi, self.module.lib
         from derive import codegen
         self.tensors = tuple(codegen.tensors_used(data, self.effects))
-        self._arrays = coefficient_arrays(structure, self.tensors, Nx, Ny)
+        meta = _build.variant_metadata(structure, self.effects)
+        self.scheme = _schemes.choose(data, meta, Nx, Ny, motion, scheme)
         self._keep = []
         s = self.ffi.new(f"{structure}_model *")
         s.J, s.Nx, s.Ny = self.J, Nx, Ny
@@ -105,12 +107,23 @@ class Model:
         self.values = values
         for p in data["params"]:
             setattr(s, p, values[p])
-        fields = set(_build.variant_metadata(structure, self.effects)["fields"])
-        for name, arr in self._arrays.items():
-            if isinstance(arr, int):
-                setattr(s, name, arr)
-            elif name in fields:          # arrays the variant's code reads; others stay NULL
-                setattr(s, name, self._ptr(arr))
+        s.scheme = _schemes.CODES[self.scheme]
+        if self.scheme == "legendre":
+            self._arrays = coefficient_arrays(structure, self.tensors, Nx, Ny)
+            fields = set(meta["fields"])
+            for name, arr in self._arrays.items():
+                if isinstance(arr, int):
+                    setattr(s, name, arr)
+                elif name in fields:          # arrays the variant's code reads; others stay NULL
+                    setattr(s, name, self._ptr(arr))
+        else:
+            s.nqx, s.nqz = _schemes.grid(data, meta, Nx, Ny)
+            self._tables = _schemes.tables(data, meta, Nx, Ny, values, s.nqx, s.nqz)
+            tab = self.ffi.new("const double *[]", max(1, len(self._tables)))
+            for k, arr in enumerate(self._tables):
+                tab[k] = self._ptr(arr)
+            self._keep.append(tab)
+            s.tab = tab
         self.struct = s
         self._fn = {name: getattr(self.lib, f"{self.variant.prefix}_{name}")
                     for name in ("kinetic_energy", "strain_energy", "hub_momentum", "work_size")}
@@ -218,15 +231,19 @@ def damping_matrix(structure: str, effects, values: dict, Nx: int, Ny: int) -> n
 
 
 def build_model(body, hub: Hub, Nx: int, Ny: int, order: str = "hoc", motion: str = "free",
-                effects=None, tip=None, damping=None, extended: bool | None = None) -> Model:
+                effects=None, tip=None, damping=None, extended: bool | None = None,
+                scheme: str | None = None) -> Model:
     """Kernels of a model order (or an explicit effect set) for one body
     (a :class:`Plate`, or a :class:`Beam` with ``Ny = 1``); with a setting angle
     (``hub.setting_angle``), a ``tip`` or ``damping`` (runtime.scene_sections),
     the extended structure and, by default, the order's effects of the families
-    asked for, without those that vanish (``runtime.extensions``)."""
+    asked for, without those that vanish (``runtime.extensions``).  ``scheme``
+    (``"legendre"`` or ``"quadrature"``, see ``runtime.schemes``) forces a
+    contraction scheme; by default the one with fewer operations is used."""
     if body.structure == "beam" and Ny != 1:
         raise ValueError("a beam has one mode family: use Ny = 1")
     if effects is None:
         from .extensions import resolve
         effects = resolve(order, body, hub, tip, damping, extended=extended).effects
-    return Model(body, hub, Nx, Ny, tuple(effects), motion, tip=tip, damping=damping, extended=extended)
+    return Model(body, hub, Nx, Ny, tuple(effects), motion, tip=tip, damping=damping, extended=extended,
+                 scheme=scheme)
