@@ -50,7 +50,10 @@ def _versions() -> dict:
 
 
 def cache_key(nx: int, ny: int, order: str) -> str:
-    src = (ROOT / "tests" / "reference_lagrangian.py").read_bytes() + Path(__file__).read_bytes()
+    """Hash of what the build depends on: the reference Lagrangian, the model
+    construction below, the mode count, the order and the tool versions."""
+    import inspect
+    src = (ROOT / "tests" / "reference_lagrangian.py").read_bytes() + inspect.getsource(_symbolic).encode()
     h = hashlib.sha256(src)
     h.update(json.dumps([nx, ny, order, _versions(), sys.version]).encode())
     return f"{order}_{nx}x{ny}_{h.hexdigest()[:12]}"
@@ -178,6 +181,46 @@ def build(nx: int, ny: int, order: str = "hoc", verbose: bool = True) -> PydyMod
     eval_fn = _import_eval(d)
     c_src = sorted(d.glob("rotplate_pydy_*_c.c"))[0]
     return PydyModel(nx, ny, order, _wrapper(nx * ny, eval_fn), eval_fn, c_src, info)
+
+
+_TIMER = r"""
+#include <time.h>
+#include "%(header)s"
+double pydy_cpu_eval(long n, double *q, double *u, double *r, double *p, double *M, double *F, double *qd)
+{
+    struct timespec a, b;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+    for (long k = 0; k < n; ++k) evaluate(q, u, r, p, M, F, qd);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+    return (double)(b.tv_sec - a.tv_sec) + 1e-9 * (double)(b.tv_nsec - a.tv_nsec);
+}
+"""
+
+
+def c_timer(model: PydyModel):
+    """PyDy's compiled ``evaluate`` (M, F, q') in a C loop, built with the same
+    compiler flags as the project's kernels: ``lib.pydy_cpu_eval(n, q, u, r, p,
+    M, F, qd)`` returns the thread CPU seconds of ``n`` calls."""
+    import cffi
+    from runtime.build import CFLAGS
+
+    d = model.c_source.parent
+    name = f"_pydy_timer_{d.name.split('_')[-1]}_{hashlib.sha256(' '.join(CFLAGS).encode()).hexdigest()[:8]}"
+    so = sorted(d.glob(f"{name}*.so"))
+    if not so:
+        ffi = cffi.FFI()
+        ffi.cdef("double pydy_cpu_eval(long n, double *q, double *u, double *r, double *p, "
+                 "double *M, double *F, double *qd);")
+        header = model.c_source.name[:-2] + ".h"
+        ffi.set_source(name, _TIMER % {"header": header}, sources=[str(model.c_source)],
+                       include_dirs=[str(d)], extra_compile_args=list(CFLAGS), libraries=["m"])
+        built = ffi.compile(tmpdir=str(d / "timer-build"))
+        shutil.copy(built, d)
+        so = sorted(d.glob(f"{name}*.so"))
+    spec = importlib.util.spec_from_file_location(name, so[0])
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
 def constants(plate, hub) -> np.ndarray:

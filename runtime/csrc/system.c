@@ -171,6 +171,33 @@ long system_integrate(system_ctx *ctx, double t0, double *y, long n_out, const d
     return ode_integrate(system_rhs, system_check, ctx, n, t0, y, n_out, t_out, y_out, opt, stats);
 }
 
+static double thread_seconds(void)
+{
+    struct timespec a;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+    return (double)a.tv_sec + 1e-9 * (double)a.tv_nsec;
+}
+
+double system_cpu_rhs(system_ctx *ctx, double t, const double *y, double *dydt, long n)
+{
+    double t0 = thread_seconds();
+    for (long k = 0; k < n; ++k) system_rhs(ctx, t, y, dydt);
+    return thread_seconds() - t0;
+}
+
+double system_cpu_mass_forces(system_ctx *c, double t, const double *y, long n)
+{
+    const int J = c->J;
+    double v, dv, iv;
+    motion_eval(&c->drive, t, &v, &dv, &iv);
+    double t0 = thread_seconds();
+    if (c->prescribed)
+        for (long k = 0; k < n; ++k) c->prescribed_mf(c->model, y, y + J, v, dv, c->M, c->Q);
+    else
+        for (long k = 0; k < n; ++k) c->free_mf(c->model, y + 1, y + J + 2, y[J + 1], v, c->M, c->Q);
+    return thread_seconds() - t0;
+}
+
 double system_time_rhs(system_ctx *ctx, double t, const double *y, double *dydt, long n)
 {
     struct timespec a, b;

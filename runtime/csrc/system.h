@@ -80,4 +80,9 @@ long system_integrate(system_ctx *ctx, double t0, double *y, long n_out, const d
 /* Wall-clock seconds of n evaluations of system_rhs at (t, y) (benchmarks). */
 double system_time_rhs(system_ctx *ctx, double t, const double *y, double *dydt, long n);
 
+/* Thread CPU seconds of n evaluations of system_rhs (assembly + solve), and of
+ * n evaluations of the mass matrix and forces alone (benchmarks). */
+double system_cpu_rhs(system_ctx *ctx, double t, const double *y, double *dydt, long n);
+double system_cpu_mass_forces(system_ctx *ctx, double t, const double *y, long n);
+
 #endif
