@@ -70,6 +70,7 @@ class _Body:
     fields: set = field(default_factory=set)       # struct arrays the code reads
     cost: list = field(default_factory=list)       # FMA-count terms (Python expressions)
     tabs: tuple = ()                               # (quadrature scheme only)
+    scratch: tuple = ()                            # temps that need no zeroing
 
     def finish(self):
         pass

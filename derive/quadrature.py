@@ -69,6 +69,19 @@ def _outer(k: tuple, var: str):
     return None
 
 
+def strip(k: tuple, var: str) -> tuple:
+    """A kernel with the same ``var`` factor, without the operations that act in
+    the other direction (so equal factors get one table)."""
+    tag = k[0]
+    if tag == "mono":
+        return K.mono(k[1], 0) if var == "xi" else K.mono(0, k[2])
+    if tag in ("d", "rint"):
+        return (tag, k[1], strip(k[2], var)) if k[1] == var else strip(k[2], var)
+    if tag == "mul":
+        return K.mul(strip(k[1], var), strip(k[2], var))
+    return k
+
+
 def kernel_form(k: tuple) -> dict:
     """Structure of a side kernel: rank, and per direction ``"outer"`` (with the
     factor kernels) or ``"full"``."""
@@ -159,14 +172,19 @@ class QuadBody:
         self.locals: dict = {}        # C name -> table index
         self._keeps: dict = {}
         self._fused: dict = {}        # (out, shape, pattern, mono, ld) -> terms
+        self.scratch: set = set()     # temps written before they are read (no memset)
+        self._vgroups: dict = {}      # (out, vector field) -> (field, [(c, scalar field)])
+        self._kgroups: dict = {}      # (out, kernel, trans, ld) -> (field, [(c, scalar field)])
         self._scratch = False
 
     # -- names -----------------------------------------------------------
     def _factor(self, kernel, label, d, expand):
-        return self._use(self.tables.factor(kernel, label, d, expand))
+        k = strip(kernel, "xi" if d == "x" else "zeta")
+        return self._use(self.tables.factor(k, self._label(k), d, expand))
 
     def _full(self, kernel, label, d, expand):
-        return self._use(self.tables.full(kernel, label, d, expand))
+        k = strip(kernel, "xi" if d == "x" else "zeta")
+        return self._use(self.tables.full(k, self._label(k), d, expand))
 
     def _use(self, name):
         self.locals[name] = True
@@ -188,6 +206,7 @@ class QuadBody:
     def _scr(self):
         """Per-record scratch (fw, then a tmp of the largest size any pairing needs)."""
         self._scratch = True
+        self.scratch.update({"qs_fw", "qs_tmp"})
         self.temps["qs_fw"] = "s->nqx * s->nqz"
         self.temps["qs_tmp"] = ("(s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz "
                                 ": s->Ny * s->Ny * s->nqx) + J")
@@ -270,6 +289,7 @@ class QuadBody:
         else:
             KxP, KzP = self._full(kernel, lab, "x", True), self._full(kernel, lab, "z", True)
             tmp = self.temp(f"kt_{lab}", "s->Nx * s->Ny * P")
+            self.scratch.add(tmp)
             self._partial(name, "J * P", f"q_keep_dense(s->Nx, s->Ny, P, {KxP}, {KzP}, {keep}, {vec}, {tmp}, {name});",
                           "(Nx*Ny*Ny + Nx*Nx*Ny)*P")
             f = Field("d", name)
@@ -345,23 +365,36 @@ class QuadBody:
         self._vv(c, W, rows, cols, out, ld)
 
     def _vector(self, c, W, s: Field, v: Field, out):
+        """Collected: pairings with the same vector field are summed over their
+        scalar fields first (``sum_i c_i f_i``), then paired once (``finish``)."""
+        key = (out, v.kind, v.U, v.a, v.az)
+        self._vgroups.setdefault(key, (v, []))[1].append((c, s.U))
+
+    def _wsum(self, W, fields, extra, fw):
+        """C loop ``fw[p] = W[p] extra[p] sum_i c_i f_i[p]``."""
+        terms = " + ".join(f"({c}) * {f}[p]" for c, f in fields)
+        scale = f"{W}[p] * {extra}[p]" if extra else f"{W}[p]"
+        self.cost.append(f"{len(fields) + 1}*P")
+        return f"for (int p = 0; p < P; ++p) {fw}[p] = {scale} * ({terms});"
+
+    def _emit_vector(self, W, v: Field, fields, out):
         fw, tmp = self._scr()
+        c = "1.0"
         if v.kind == "b":
-            g = v.U or "NULL"
-            self.lines.append(f"q_weight(P, {W}, {s.U}, {g}, {fw});")
+            self.lines.append(self._wsum(W, fields, v.U, fw))
             self.lines.append(f"q_vb(s->Nx, s->Ny, s->nqx, s->nqz, {c}, {fw}, {v.a}, {v.az}, {tmp}, {out});")
-            self.cost += ["P", "Nx*P + J*H"]
+            self.cost += ["Nx*P + J*H"]
             return
-        self.lines.append(f"q_weight(P, {W}, {s.U}, NULL, {fw});")
+        self.lines.append(self._wsum(W, fields, "", fw))
         if v.kind == "z":
             self.lines.append(f"q_vz(s->Nx, s->Ny, s->nqx, s->nqz, {c}, {fw}, {v.U}, {v.a}, {tmp}, {out});")
-            self.cost += ["P", "Nx*P + J*H"]
+            self.cost += ["Nx*P + J*H"]
         elif v.kind == "x":
             self.lines.append(f"q_vx(s->Nx, s->Ny, s->nqx, s->nqz, {c}, {fw}, {v.U}, {v.a}, {tmp}, {out});")
-            self.cost += ["P", "Ny*P + J*G"]
+            self.cost += ["Ny*P + J*G"]
         else:
             self.lines.append(f"q_vd(J, P, {c}, {fw}, {v.U}, {out});")
-            self.cost += ["P", "J*P"]
+            self.cost += ["J*P"]
 
     def _as_z(self, f: Field) -> Field:
         """A ``b`` field in ``z`` form (``U[r][p] = f[p] ax[r][g]``)."""
@@ -386,6 +419,7 @@ class QuadBody:
         if f.kind == "d":
             return f.U
         name = self.temp(f"qd_{tag}", "J * P")
+        self.scratch.add(name)
         if f.kind == "z":
             self.lines.append(f"q_dense_z(s->Nx, s->Ny, s->nqx, s->nqz, {f.U}, {f.a}, {name});")
         elif f.kind == "x":
@@ -417,14 +451,19 @@ class QuadBody:
             self.cost.append("J*J*P")
 
     def _scalar_matrix(self, c, W, s: Field, k: Field, out, ld):
+        """Collected like the vector pairings (``finish``)."""
+        key = (out, repr(k.kernel), k.trans, ld)
+        self._kgroups.setdefault(key, (k, []))[1].append((c, s.U))
+
+    def _emit_scalar_matrix(self, W, k: Field, fields, out, ld):
         """``sum_p W f(p) K(p)_{mn}`` for a rank-2 kernel with both indices free."""
         fw, tmp = self._scr()
+        c = "1.0"
         kernel = k.kernel
         form = kernel_form(kernel)
         lab = self._label(kernel)
         i0, i1 = (1, 0) if k.trans else (0, 1)
-        self.lines.append(f"q_weight(P, {W}, {s.U}, NULL, {fw});")
-        self.cost.append("P")
+        self.lines.append(self._wsum(W, fields, "", fw))
         if form["x"] == "full":
             KP = self._full(kernel, lab, "x", True)
             self.lines.append(f"q_kz(s->Nx, s->nqx, s->nqz, {fw}, {KP}, {k.trans}, {tmp});")
@@ -485,7 +524,15 @@ class QuadBody:
             self._fused.setdefault(key, []).append([rec["tensor"], trans, term["coef"]])
 
     def finish(self):
-        """Emit the fused dense groups (after the records have been seen)."""
+        """Emit the collected pairings and the fused dense groups (after the
+        records have been seen)."""
+        if self._vgroups or self._kgroups:
+            W = self._W()
+            self.lines.append("/* pairings collected per vector field / kernel */")
+            for (out, *_), (v, fields) in self._vgroups.items():
+                self._emit_vector(W, v, fields, out)
+            for (out, _, _, ld), (k, fields) in self._kgroups.items():
+                self._emit_scalar_matrix(W, k, fields, out, ld)
         lines = []
         for (out, shape, pattern, mono, ld), terms in self._fused.items():
             label = "_".join(["mono" if not mono else mono.replace("*", "")] + list(pattern))

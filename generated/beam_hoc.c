@@ -46,14 +46,14 @@ size_t beam_hoc_work_size(const beam_model *s)
     k = 2 * (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre kinetic_energy */
     k = 0; if (k > n) n = k;  /* legendre strain_energy */
     k = (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre hub_momentum */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 5 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_mass_forces */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 5 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + (size_t)(J) + 4 * (size_t)(P) + 5 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature hub_torque */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 3 * (size_t)(J) + 8 * (size_t)(P) + 9 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_jacobian */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 5 * (size_t)(P) + 8 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_jacobian */
-    k = 4 * (size_t)(P) + 5 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature kinetic_energy */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 5 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_mass_forces */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 5 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + (size_t)(J) + 4 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature hub_torque */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 3 * (size_t)(J) + 8 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_jacobian */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 5 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_jacobian */
+    k = 4 * (size_t)(P) + 3 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature kinetic_energy */
     k = 0; if (k > n) n = k;  /* quadrature strain_energy */
-    k = 4 * (size_t)(P) + 5 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature hub_momentum */
+    k = 4 * (size_t)(P) + 3 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature hub_momentum */
     (void)J; (void)P;
     return n;
 }
@@ -665,63 +665,56 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
-    const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
-    const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
-    const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
-    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
-    const double *tf9_mono_mat = s->tab[9]; (void)tf9_mono_mat;
+    const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
+    const double *tf11_mono_gemv_q = s->tab[11]; (void)tf11_mono_gemv_q;
+    const double *tf6_mono_bil_q_q = s->tab[6]; (void)tf6_mono_bil_q_q;
+    const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
+    const double *tf8_mono_mat = s->tab[8]; (void)tf8_mono_mat;
+    const double *tf9_Omega_bil_q_qd = s->tab[9]; (void)tf9_Omega_bil_q_qd;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_qd = w; w += s->Nx * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *M0n = w; w += J;
     memset(M0n, 0, sizeof(double) * (size_t)(J));
     double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
     double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
 
     memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
     double M00 = 0.0, R0 = 0.0;
     /* fused: 1 * [(a*rhoA) psi_psi + (-R*rhoA) one_HX + (-a*rhoA) xi_HX][q,q] */
-    M00 += (1.0) * bilinear(J, tf7_mono_bil_q_q, q, q);
+    M00 += (1.0) * bilinear(J, tf6_mono_bil_q_q, q, q);
     /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][vec] */
-    axpy(J, 1.0, tf8_mono_vec, M0n);
+    axpy(J, 1.0, tf7_mono_vec, M0n);
     /* fused: 1 * [(a*rhoA) psi_psi][mat] */
-    mat_add(J, 1.0, tf9_mono_mat, 0, M + (J + 1) + 1, J + 1);
+    mat_add(J, 1.0, tf8_mono_mat, 0, M + (J + 1) + 1, J + 1);
     /* fused: Omega * [(2*a*rhoA) psi_psi + (-2*R*rhoA) one_HX + (-2*a*rhoA) xi_HX][q,qd] */
-    R0 += (Omega) * bilinear(J, tf10_Omega_bil_q_qd, q, qd);
+    R0 += (Omega) * bilinear(J, tf9_Omega_bil_q_qd, q, qd);
     /* fused: Omega*Omega * [(-a*rhoA) psi_psi + (R*rhoA) one_HX + (a*rhoA) xi_HX][q] */
-    gemv_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, q, Rm);
+    gemv_add(J, Omega*Omega, tf10_OmegaOmega_gemv_q, q, Rm);
     /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][q] */
-    gemv_add(J, 1.0, tf12_mono_gemv_q, q, Rm);
+    gemv_add(J, 1.0, tf11_mono_gemv_q, q, Rm);
     /* hub_inertia: J_oh * 1[] */
     M00 += J_oh;
     /* rigid_body_inertia: a*rhoA*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
@@ -729,30 +722,27 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
     /* foreshortening_centrifugal: rhoA/(4*a) * HX_HX[q,q,q,q] */
     M00 += ((1.0/4.0)*rhoA/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_q_q);
     /* foreshortening_coriolis: rhoA/2 * psi_HX[n,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*rhoA, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
     /* foreshortening_coriolis: -rhoA * psi_HX[q,n,q] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -rhoA, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, M0n);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
+    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
     /* foreshortening_coriolis: -rhoA * psi_HX[q,qd,qd] */
     R0 += (-rhoA) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_qd_qd);
     /* foreshortening_centrifugal: Omega*rhoA/a * HX_HX[q,q,q,qd] */
     R0 += (Omega*rhoA/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,q,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*rhoA, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[qd,m,q] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*Omega*rhoA, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_centrifugal: -Omega**2*rhoA/(2*a) * HX_HX[m,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -1.0/2.0*pow(Omega, 2)*rhoA/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, rhoA/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*rhoA) * c_k_HX_0_q_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*Omega*rhoA) * c_k_HX_0_qd_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*Omega*rhoA) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*rhoA/a) * c_k_HX_0_q_q[p] + (rhoA/a) * c_k_HX_0_qd_qd[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
 
     M[0] = M00;
     for (int n = 0; n < J; ++n) {
@@ -774,160 +764,132 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
-    const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
-    const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
-    const double *tf13_Omega_gemv_q = s->tab[13]; (void)tf13_Omega_gemv_q;
+    const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
+    const double *tf11_mono_gemv_q = s->tab[11]; (void)tf11_mono_gemv_q;
+    const double *tf12_Omega_gemv_q = s->tab[12]; (void)tf12_Omega_gemv_q;
+    const double *tf9_Omega_bil_q_qd = s->tab[9]; (void)tf9_Omega_bil_q_qd;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qdd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qdd_tz_psi = w; w += s->Nx * P;
     double *c_k_HX_0_q_qdd = w; w += P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_qd = w; w += s->Nx * P;
     double *c_k_HX_0_qd_qd = w; w += P;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
     double *k_HX_0_qdd = w; w += s->Nx * P;
-    double *zc_qdd_tz_psi = w; w += s->Nx * P;
     double *f_qdd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_qdd_q = w; w += P;
     double *dr0_dq = w; w += J;
     memset(dr0_dq, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
     double *dr0_dqd = w; w += J;
     memset(dr0_dqd, 0, sizeof(double) * (size_t)(J));
     double *drm_dOmega = w; w += J;
     memset(drm_dOmega, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qdd, zc_qdd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qdd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qdd);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    double *qs_fw = w; w += s->nqx * s->nqz;
+    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_d_xi_psi, k_HX_0_qdd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_field(s->Nx, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_field(s->Nx, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
 
     memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
     memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
     double dr0_dOmega = 0.0;
     /* fused: Omegadot * [(2*a*rhoA) psi_psi + (-2*R*rhoA) one_HX + (-2*a*rhoA) xi_HX][q] */
-    gemv_add(J, Omegadot, tf10_Omega_bil_q_qd, q, dr0_dq);
+    gemv_add(J, Omegadot, tf9_Omega_bil_q_qd, q, dr0_dq);
     /* fused: Omega * [(2*a*rhoA) psi_psi + (-2*R*rhoA) one_HX + (-2*a*rhoA) xi_HX][qd] */
-    gemv_add(J, Omega, tf10_Omega_bil_q_qd, qd, dr0_dq);
+    gemv_add(J, Omega, tf9_Omega_bil_q_qd, qd, dr0_dq);
     /* fused: Omega * [(2*a*rhoA) psi_psi + (-2*R*rhoA) one_HX + (-2*a*rhoA) xi_HX][q] */
-    gemv_add(J, Omega, tf10_Omega_bil_q_qd, q, dr0_dqd);
+    gemv_add(J, Omega, tf9_Omega_bil_q_qd, q, dr0_dqd);
     /* fused: 1 * [(2*a*rhoA) psi_psi + (-2*R*rhoA) one_HX + (-2*a*rhoA) xi_HX][q,qd] */
-    dr0_dOmega += (1.0) * bilinear(J, tf10_Omega_bil_q_qd, q, qd);
+    dr0_dOmega += (1.0) * bilinear(J, tf9_Omega_bil_q_qd, q, qd);
     /* fused: Omega * [(-2*a*rhoA) psi_psi + (2*R*rhoA) one_HX + (2*a*rhoA) xi_HX][q] */
-    gemv_add(J, Omega, tf13_Omega_gemv_q, q, drm_dOmega);
+    gemv_add(J, Omega, tf12_Omega_gemv_q, q, drm_dOmega);
     /* fused: Omega*Omega * [(-a*rhoA) psi_psi + (R*rhoA) one_HX + (a*rhoA) xi_HX][mat] */
-    mat_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, 0, Jq + J, J);
+    mat_add(J, Omega*Omega, tf10_OmegaOmega_gemv_q, 0, Jq + J, J);
     /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][mat] */
-    mat_add(J, 1.0, tf12_mono_gemv_q, 0, Jq + J, J);
+    mat_add(J, 1.0, tf11_mono_gemv_q, 0, Jq + J, J);
     /* foreshortening_coriolis: -rhoA * psi_HX[n,q,qdd] */
-    q_weight(P, tW, c_k_HX_0_q_qdd, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, -rhoA, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
     /* foreshortening_coriolis: -rhoA * psi_HX[n,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, -rhoA, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
     /* foreshortening_coriolis: -rhoA * psi_HX[q,n,qdd] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -rhoA, qs_fw, k_HX_0_qdd, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_coriolis: rhoA * psi_HX[qdd,n,q] */
-    q_weight(P, tW, f_qdd_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, rhoA, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_centrifugal: Omegadot*rhoA/a * HX_HX[n,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omegadot*rhoA/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_centrifugal: 2*Omega*rhoA/a * HX_HX[n,q,q,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*rhoA/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_centrifugal: Omega*rhoA/a * HX_HX[n,qd,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omega*rhoA/a, qs_fw, k_HX_0_qd, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_coriolis: -2*rhoA * psi_HX[q,n,qd] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*rhoA, qs_fw, k_HX_0_qd, tz_d_xi_psi, qs_tmp, dr0_dqd);
     /* foreshortening_centrifugal: Omega*rhoA/a * HX_HX[n,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omega*rhoA/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dqd);
     /* foreshortening_centrifugal: rhoA/a * HX_HX[q,q,q,qd] */
     dr0_dOmega += (rhoA/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
     /* foreshortening_coriolis: 2*rhoA * psi_HX[m,q,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*rhoA, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
     /* foreshortening_coriolis: -2*rhoA * psi_HX[qd,m,q] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*rhoA, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, drm_dOmega);
     /* foreshortening_centrifugal: -Omega*rhoA/a * HX_HX[m,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -Omega*rhoA/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, drm_dOmega);
     /* foreshortening_coriolis: Omegadot*rhoA * psi_HX[m,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*rhoA, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,n,qd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -Omegadot*rhoA * psi_HX[n,m,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*rhoA, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -Omegadot*rhoA * psi_HX[q,m,n] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*rhoA, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[qd,m,n] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*rhoA, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_centrifugal: -Omega**2*rhoA/(2*a) * HX_HX[m,n,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -1.0/2.0*pow(Omega, 2)*rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_centrifugal: -Omega**2*rhoA/a * HX_HX[m,q,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq + J, J);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,n,q,qdd] */
-    q_weight(P, tW, c_k_HX_0_qdd_q, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,n,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,n,qdd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[n,m,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*rhoA, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_inertia_x: 2*rhoA/a * HX_HX[m,q,n,qd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * c_k_HX_0_q_qdd[p] + (-rhoA) * c_k_HX_0_qd_qd[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qdd, tz_psi, qs_tmp, dr0_dq);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((rhoA) * f_qdd_txP_psi_tz_psi[p] + (Omegadot*rhoA/a) * c_k_HX_0_q_q[p] + (2*Omega*rhoA/a) * c_k_HX_0_qd_q[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dq);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((Omega*rhoA/a) * c_k_HX_0_q_q[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dq);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*rhoA) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dqd);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((Omega*rhoA/a) * c_k_HX_0_q_q[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dqd);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*rhoA) * c_k_HX_0_qd_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*rhoA) * f_qd_txP_psi_tz_psi[p] + (-Omega*rhoA/a) * c_k_HX_0_q_q[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, drm_dOmega);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-Omegadot*rhoA) * f_q_txP_psi_tz_psi[p] + (-2*Omega*rhoA) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*rhoA/a) * c_k_HX_0_q_q[p] + (rhoA/a) * c_k_HX_0_qdd_q[p] + (rhoA/a) * c_k_HX_0_qd_qd[p]);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
 
     Jv[0] = dr0_dOmega;
     for (int n = 0; n < J; ++n) {
@@ -950,77 +912,67 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
-    const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
-    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
-    const double *tf9_mono_mat = s->tab[9]; (void)tf9_mono_mat;
+    const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
+    const double *tf11_mono_gemv_q = s->tab[11]; (void)tf11_mono_gemv_q;
+    const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
+    const double *tf8_mono_mat = s->tab[8]; (void)tf8_mono_mat;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
-    double *c_k_HX_0_q_qd = w; w += P;
     double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *k_HX_0_qd = w; w += s->Nx * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *Mm0 = w; w += J;
     memset(Mm0, 0, sizeof(double) * (size_t)(J));
     double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
     double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
     /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][vec] */
-    axpy(J, 1.0, tf8_mono_vec, Mm0);
+    axpy(J, 1.0, tf7_mono_vec, Mm0);
     /* fused: 1 * [(a*rhoA) psi_psi][mat] */
-    mat_add(J, 1.0, tf9_mono_mat, 0, M, J);
+    mat_add(J, 1.0, tf8_mono_mat, 0, M, J);
     /* fused: Omega*Omega * [(-a*rhoA) psi_psi + (R*rhoA) one_HX + (a*rhoA) xi_HX][q] */
-    gemv_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, q, Rm);
+    gemv_add(J, Omega*Omega, tf10_OmegaOmega_gemv_q, q, Rm);
     /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][q] */
-    gemv_add(J, 1.0, tf12_mono_gemv_q, q, Rm);
+    gemv_add(J, 1.0, tf11_mono_gemv_q, q, Rm);
     /* foreshortening_coriolis: rhoA/2 * psi_HX[m,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*rhoA, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
     /* foreshortening_coriolis: -rhoA * psi_HX[q,m,q] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -rhoA, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Mm0);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, M, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,q,qd] */
-    q_weight(P, tW, c_k_HX_0_q_qd, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*rhoA, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[qd,m,q] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*Omega*rhoA, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_centrifugal: -Omega**2*rhoA/(2*a) * HX_HX[m,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -1.0/2.0*pow(Omega, 2)*rhoA/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, rhoA/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*rhoA) * c_k_HX_0_q_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Mm0);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*Omega*rhoA) * c_k_HX_0_q_qd[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*Omega*rhoA) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*rhoA/a) * c_k_HX_0_q_q[p] + (rhoA/a) * c_k_HX_0_qd_qd[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
 
     for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
 }
@@ -1036,47 +988,42 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
-    const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
-    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
+    const double *tf6_mono_bil_q_q = s->tab[6]; (void)tf6_mono_bil_q_q;
+    const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
+    const double *tf9_Omega_bil_q_qd = s->tab[9]; (void)tf9_Omega_bil_q_qd;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_qd = w; w += s->Nx * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
     double *M0n = w; w += J;
     memset(M0n, 0, sizeof(double) * (size_t)(J));
     double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
     double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
 
     double M00 = 0.0, R0 = 0.0;
     /* fused: 1 * [(a*rhoA) psi_psi + (-R*rhoA) one_HX + (-a*rhoA) xi_HX][q,q] */
-    M00 += (1.0) * bilinear(J, tf7_mono_bil_q_q, q, q);
+    M00 += (1.0) * bilinear(J, tf6_mono_bil_q_q, q, q);
     /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][vec] */
-    axpy(J, 1.0, tf8_mono_vec, M0n);
+    axpy(J, 1.0, tf7_mono_vec, M0n);
     /* fused: Omega * [(2*a*rhoA) psi_psi + (-2*R*rhoA) one_HX + (-2*a*rhoA) xi_HX][q,qd] */
-    R0 += (Omega) * bilinear(J, tf10_Omega_bil_q_qd, q, qd);
+    R0 += (Omega) * bilinear(J, tf9_Omega_bil_q_qd, q, qd);
     /* hub_inertia: J_oh * 1[] */
     M00 += J_oh;
     /* rigid_body_inertia: a*rhoA*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
@@ -1084,15 +1031,16 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
     /* foreshortening_centrifugal: rhoA/(4*a) * HX_HX[q,q,q,q] */
     M00 += ((1.0/4.0)*rhoA/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_q_q);
     /* foreshortening_coriolis: rhoA/2 * psi_HX[n,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*rhoA, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
     /* foreshortening_coriolis: -rhoA * psi_HX[q,n,q] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -rhoA, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, M0n);
     /* foreshortening_coriolis: -rhoA * psi_HX[q,qd,qd] */
     R0 += (-rhoA) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_qd_qd);
     /* foreshortening_centrifugal: Omega*rhoA/a * HX_HX[q,q,q,qd] */
     R0 += (Omega*rhoA/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*rhoA) * c_k_HX_0_q_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
 
     return M00 * Omegadot + dot(J, M0n, qdd) + R0;
 }
@@ -1108,95 +1056,77 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
-    const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
+    const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
+    const double *tf11_mono_gemv_q = s->tab[11]; (void)tf11_mono_gemv_q;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *k_HX_0_q = w; w += s->Nx * P;
     double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_qdd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qdd_tz_psi = w; w += s->Nx * P;
     double *c_k_HX_0_q_qdd = w; w += P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *k_HX_0_qdd = w; w += s->Nx * P;
     double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
     double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qdd, zc_qdd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qdd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qdd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_d_xi_psi, k_HX_0_qdd);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
+    q_field(s->Nx, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
     memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
     /* fused: Omega*Omega * [(-a*rhoA) psi_psi + (R*rhoA) one_HX + (a*rhoA) xi_HX][mat] */
-    mat_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, 0, Jq, J);
+    mat_add(J, Omega*Omega, tf10_OmegaOmega_gemv_q, 0, Jq, J);
     /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][mat] */
-    mat_add(J, 1.0, tf12_mono_gemv_q, 0, Jq, J);
+    mat_add(J, 1.0, tf11_mono_gemv_q, 0, Jq, J);
     /* foreshortening_coriolis: Omegadot*rhoA * psi_HX[m,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*rhoA, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,n,qd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -Omegadot*rhoA * psi_HX[n,m,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*rhoA, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -Omegadot*rhoA * psi_HX[q,m,n] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*rhoA, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[qd,m,n] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*rhoA, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_centrifugal: -Omega**2*rhoA/(2*a) * HX_HX[m,n,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -1.0/2.0*pow(Omega, 2)*rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_centrifugal: -Omega**2*rhoA/a * HX_HX[m,q,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq, J);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,n,q,qdd] */
-    q_weight(P, tW, c_k_HX_0_q_qdd, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,n,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,n,qdd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jqd, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[n,m,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*rhoA, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_inertia_x: 2*rhoA/a * HX_HX[m,q,n,qd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*rhoA/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jqd, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-Omegadot*rhoA) * f_q_txP_psi_tz_psi[p] + (-2*Omega*rhoA) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*rhoA/a) * c_k_HX_0_q_q[p] + (rhoA/a) * c_k_HX_0_q_qdd[p] + (rhoA/a) * c_k_HX_0_qd_qd[p]);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
 
 }
 #endif
@@ -1211,39 +1141,34 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf14_mono_bil_qd_qd = s->tab[14]; (void)tf14_mono_bil_qd_qd;
-    const double *tf15_OmegaOmega_bil_q_q = s->tab[15]; (void)tf15_OmegaOmega_bil_q_q;
-    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
+    const double *tf13_mono_bil_qd_qd = s->tab[13]; (void)tf13_mono_bil_qd_qd;
+    const double *tf14_OmegaOmega_bil_q_q = s->tab[14]; (void)tf14_OmegaOmega_bil_q_q;
+    const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
-    double *c_k_HX_0_q_qd = w; w += P;
     double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
 
     double E = 0.0;
     /* fused: 1 * [(a*rhoA/2) psi_psi][qd,qd] */
-    E += (1.0) * bilinear(J, tf14_mono_bil_qd_qd, qd, qd);
+    E += (1.0) * bilinear(J, tf13_mono_bil_qd_qd, qd, qd);
     /* fused: Omega * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][qd] */
-    E += (Omega) * dot(J, tf8_mono_vec, qd);
+    E += (Omega) * dot(J, tf7_mono_vec, qd);
     /* fused: Omega*Omega * [(a*rhoA/2) psi_psi + (-R*rhoA/2) one_HX + (-a*rhoA/2) xi_HX][q,q] */
-    E += (Omega*Omega) * bilinear(J, tf15_OmegaOmega_bil_q_q, q, q);
+    E += (Omega*Omega) * bilinear(J, tf14_OmegaOmega_bil_q_q, q, q);
     /* hub_inertia: J_oh*Omega**2/2 * 1[] */
     E += (1.0/2.0)*J_oh*pow(Omega, 2);
     /* rigid_body_inertia: Omega**2*a*rhoA*(3*R**2 + 3*R*a + a**2)/6 * 1[] */
@@ -1269,11 +1194,11 @@ static double quadrature_strain_energy(const beam_model *s, const double *q)
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
     const int P = s->nqx * s->nqz;
     (void)P;
-    const double *tf16_mono_bil_q_q = s->tab[16]; (void)tf16_mono_bil_q_q;
+    const double *tf15_mono_bil_q_q = s->tab[15]; (void)tf15_mono_bil_q_q;
 
     double E = 0.0;
     /* fused: 1 * [(EI/(2*a**3)) psi_xx_psi_xx][q,q] */
-    E += (1.0) * bilinear(J, tf16_mono_bil_q_q, q, q);
+    E += (1.0) * bilinear(J, tf15_mono_bil_q_q, q, q);
 
     return E;
 }
@@ -1288,36 +1213,31 @@ static double quadrature_hub_momentum(const beam_model *s, const double *q, cons
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
-    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
+    const double *tf6_mono_bil_q_q = s->tab[6]; (void)tf6_mono_bil_q_q;
+    const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
-    double *c_k_HX_0_q_qd = w; w += P;
     double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
 
     double E = 0.0;
     /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][qd] */
-    E += (1.0) * dot(J, tf8_mono_vec, qd);
+    E += (1.0) * dot(J, tf7_mono_vec, qd);
     /* fused: Omega * [(a*rhoA) psi_psi + (-R*rhoA) one_HX + (-a*rhoA) xi_HX][q,q] */
-    E += (Omega) * bilinear(J, tf7_mono_bil_q_q, q, q);
+    E += (Omega) * bilinear(J, tf6_mono_bil_q_q, q, q);
     /* hub_inertia: J_oh*Omega * 1[] */
     E += J_oh*Omega;
     /* rigid_body_inertia: Omega*a*rhoA*(3*R**2 + 3*R*a + a**2)/3 * 1[] */

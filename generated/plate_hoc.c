@@ -47,14 +47,14 @@ size_t plate_hoc_work_size(const plate_model *s)
     k = 2 * (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + (size_t)(s->P_HY_HY) + (size_t)(s->P_HY_HY * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre kinetic_energy */
     k = 0; if (k > n) n = k;  /* legendre strain_energy */
     k = (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre hub_momentum */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 6 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + 4 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_mass_forces */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 6 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + 4 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + (size_t)(J) + 4 * (size_t)(P) + 5 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature hub_torque */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 3 * (size_t)(J) + 10 * (size_t)(P) + 9 * (size_t)(s->Nx * P) + 6 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_jacobian */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 7 * (size_t)(P) + 8 * (size_t)(s->Nx * P) + 6 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_jacobian */
-    k = 5 * (size_t)(P) + 5 * (size_t)(s->Nx * P) + 3 * (size_t)(s->Ny * P); if (k > n) n = k;  /* quadrature kinetic_energy */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 6 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + 4 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_mass_forces */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 6 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + 4 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + (size_t)(J) + 4 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature hub_torque */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 3 * (size_t)(J) + 10 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + 6 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_jacobian */
+    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 7 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + 6 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_jacobian */
+    k = 5 * (size_t)(P) + 3 * (size_t)(s->Nx * P) + 3 * (size_t)(s->Ny * P); if (k > n) n = k;  /* quadrature kinetic_energy */
     k = 0; if (k > n) n = k;  /* quadrature strain_energy */
-    k = 4 * (size_t)(P) + 5 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature hub_momentum */
+    k = 4 * (size_t)(P) + 3 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature hub_momentum */
     (void)J; (void)P;
     return n;
 }
@@ -776,75 +776,67 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
-    const double *tf11_mono_mat = s->tab[11]; (void)tf11_mono_mat;
-    const double *tf12_Omega_bil_q_qd = s->tab[12]; (void)tf12_Omega_bil_q_qd;
-    const double *tf13_OmegaOmega_gemv_q = s->tab[13]; (void)tf13_OmegaOmega_gemv_q;
-    const double *tf14_mono_gemv_q = s->tab[14]; (void)tf14_mono_gemv_q;
-    const double *tf9_mono_bil_q_q = s->tab[9]; (void)tf9_mono_bil_q_q;
+    const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
+    const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
+    const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
+    const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
+    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
+    const double *tf9_mono_mat = s->tab[9]; (void)tf9_mono_mat;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
-    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_q_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_q = w; w += s->Ny * P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_qd = w; w += s->Nx * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
-    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_qd = w; w += s->Ny * P;
     double *c_k_HY_0_qd_qd = w; w += P;
     double *M0n = w; w += J;
     memset(M0n, 0, sizeof(double) * (size_t)(J));
     double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
     double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_d_zeta_psi, k_HY_0_qd);
-    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
     double M00 = 0.0, R0 = 0.0;
     /* fused: 1 * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
-    M00 += (1.0) * bilinear(J, tf9_mono_bil_q_q, q, q);
+    M00 += (1.0) * bilinear(J, tf7_mono_bil_q_q, q, q);
     /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
-    axpy(J, 1.0, tf10_mono_vec, M0n);
+    axpy(J, 1.0, tf8_mono_vec, M0n);
     /* fused: 1 * [(a*b*h*rho) psi_psi][mat] */
-    mat_add(J, 1.0, tf11_mono_mat, 0, M + (J + 1) + 1, J + 1);
+    mat_add(J, 1.0, tf9_mono_mat, 0, M + (J + 1) + 1, J + 1);
     /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
-    R0 += (Omega) * bilinear(J, tf12_Omega_bil_q_qd, q, qd);
+    R0 += (Omega) * bilinear(J, tf10_Omega_bil_q_qd, q, qd);
     /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][q] */
-    gemv_add(J, Omega*Omega, tf13_OmegaOmega_gemv_q, q, Rm);
+    gemv_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, q, Rm);
     /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][q] */
-    gemv_add(J, 1.0, tf14_mono_gemv_q, q, Rm);
+    gemv_add(J, 1.0, tf12_mono_gemv_q, q, Rm);
     /* hub_inertia: J_oh * 1[] */
     M00 += J_oh;
     /* rigid_body_inertia: a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
@@ -852,36 +844,33 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
     /* foreshortening_centrifugal: b*h*rho/(4*a) * HX_HX[q,q,q,q] */
     M00 += ((1.0/4.0)*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_q_q);
     /* foreshortening_coriolis: b*h*rho/2 * psi_HX[n,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,n,q] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, M0n);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,q] */
     q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_q, 1, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,qd,qd] */
     R0 += (-b*h*rho) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_qd_qd);
     /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[q,q,q,qd] */
     R0 += (Omega*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,q,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,q] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*Omega*b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -1.0/2.0*pow(Omega, 2)*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,qd,qd] */
-    q_weight(P, tW, c_k_HY_0_qd_qd, NULL, qs_fw);
-    q_vx(s->Nx, s->Ny, s->nqx, s->nqz, a*h*rho/b, qs_fw, k_HY_0_q, tx_d_zeta_psi, qs_tmp, Rm);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*b*h*rho) * c_k_HX_0_q_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*Omega*b*h*rho) * c_k_HX_0_qd_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*Omega*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*b*h*rho/a) * c_k_HX_0_q_q[p] + (b*h*rho/a) * c_k_HX_0_qd_qd[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((a*h*rho/b) * c_k_HY_0_qd_qd[p]);
+    q_vx(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HY_0_q, tx_psi, qs_tmp, Rm);
 
     M[0] = M00;
     for (int n = 0; n < J; ++n) {
@@ -903,192 +892,160 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf12_Omega_bil_q_qd = s->tab[12]; (void)tf12_Omega_bil_q_qd;
-    const double *tf13_OmegaOmega_gemv_q = s->tab[13]; (void)tf13_OmegaOmega_gemv_q;
-    const double *tf14_mono_gemv_q = s->tab[14]; (void)tf14_mono_gemv_q;
-    const double *tf15_Omega_gemv_q = s->tab[15]; (void)tf15_Omega_gemv_q;
+    const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
+    const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
+    const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
+    const double *tf13_Omega_gemv_q = s->tab[13]; (void)tf13_Omega_gemv_q;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
-    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qdd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qdd_tz_psi = w; w += s->Nx * P;
     double *c_k_HX_0_q_qdd = w; w += P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_qd = w; w += s->Nx * P;
     double *c_k_HX_0_qd_qd = w; w += P;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
     double *k_HX_0_qdd = w; w += s->Nx * P;
-    double *zc_qdd_tz_psi = w; w += s->Nx * P;
     double *f_qdd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_qdd_q = w; w += P;
-    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_q_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_q = w; w += s->Ny * P;
-    double *xc_qdd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_qdd_tx_psi = w; w += s->Ny * P;
     double *c_k_HY_0_q_qdd = w; w += P;
-    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_qd = w; w += s->Ny * P;
     double *c_k_HY_0_qd_qd = w; w += P;
     double *k_HY_0_qdd = w; w += s->Ny * P;
     double *dr0_dq = w; w += J;
     memset(dr0_dq, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
     double *dr0_dqd = w; w += J;
     memset(dr0_dqd, 0, sizeof(double) * (size_t)(J));
     double *drm_dOmega = w; w += J;
     memset(drm_dOmega, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qdd, zc_qdd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qdd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qdd);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    double *qs_fw = w; w += s->nqx * s->nqz;
+    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_d_xi_psi, k_HX_0_qdd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_field(s->Nx, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_field(s->Nx, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qdd, xc_qdd_tx_d_zeta_psi);
-    q_field(s->Ny, P, xc_qdd_tx_d_zeta_psi, k_HY_0_q, c_k_HY_0_q_qdd);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_d_zeta_psi, k_HY_0_qd);
-    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qdd_tx_d_zeta_psi, k_HY_0_qdd);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qdd, xc_qdd_tx_psi);
+    q_field(s->Ny, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
     memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
     double dr0_dOmega = 0.0;
     /* fused: Omegadot * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q] */
-    gemv_add(J, Omegadot, tf12_Omega_bil_q_qd, q, dr0_dq);
+    gemv_add(J, Omegadot, tf10_Omega_bil_q_qd, q, dr0_dq);
     /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][qd] */
-    gemv_add(J, Omega, tf12_Omega_bil_q_qd, qd, dr0_dq);
+    gemv_add(J, Omega, tf10_Omega_bil_q_qd, qd, dr0_dq);
     /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q] */
-    gemv_add(J, Omega, tf12_Omega_bil_q_qd, q, dr0_dqd);
+    gemv_add(J, Omega, tf10_Omega_bil_q_qd, q, dr0_dqd);
     /* fused: 1 * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
-    dr0_dOmega += (1.0) * bilinear(J, tf12_Omega_bil_q_qd, q, qd);
+    dr0_dOmega += (1.0) * bilinear(J, tf10_Omega_bil_q_qd, q, qd);
     /* fused: Omega * [(-2*a*b*h*rho) psi_psi + (2*R*b*h*rho) one_HX + (2*a*b*h*rho) xi_HX][q] */
-    gemv_add(J, Omega, tf15_Omega_gemv_q, q, drm_dOmega);
+    gemv_add(J, Omega, tf13_Omega_gemv_q, q, drm_dOmega);
     /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][mat] */
-    mat_add(J, Omega*Omega, tf13_OmegaOmega_gemv_q, 0, Jq + J, J);
+    mat_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, 0, Jq + J, J);
     /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][mat] */
-    mat_add(J, 1.0, tf14_mono_gemv_q, 0, Jq + J, J);
+    mat_add(J, 1.0, tf12_mono_gemv_q, 0, Jq + J, J);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[n,q,qdd] */
-    q_weight(P, tW, c_k_HX_0_q_qdd, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[n,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,n,qdd] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, k_HX_0_qdd, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_coriolis: b*h*rho * psi_HX[qdd,n,q] */
-    q_weight(P, tW, f_qdd_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_centrifugal: Omegadot*b*h*rho/a * HX_HX[n,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omegadot*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_centrifugal: 2*Omega*b*h*rho/a * HX_HX[n,q,q,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[n,qd,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omega*b*h*rho/a, qs_fw, k_HX_0_qd, tz_d_xi_psi, qs_tmp, dr0_dq);
     /* foreshortening_coriolis: -2*b*h*rho * psi_HX[q,n,qd] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*b*h*rho, qs_fw, k_HX_0_qd, tz_d_xi_psi, qs_tmp, dr0_dqd);
     /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[n,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, Omega*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, dr0_dqd);
     /* foreshortening_centrifugal: b*h*rho/a * HX_HX[q,q,q,qd] */
     dr0_dOmega += (b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
     /* foreshortening_coriolis: 2*b*h*rho * psi_HX[m,q,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
     /* foreshortening_coriolis: -2*b*h*rho * psi_HX[qd,m,q] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, drm_dOmega);
     /* foreshortening_centrifugal: -Omega*b*h*rho/a * HX_HX[m,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -Omega*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, drm_dOmega);
     /* foreshortening_coriolis: Omegadot*b*h*rho * psi_HX[m,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,qd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[n,m,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[q,m,n] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,n] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,n,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -1.0/2.0*pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/a * HX_HX[m,q,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq + J, J);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,q,qdd] */
-    q_weight(P, tW, c_k_HX_0_qdd_q, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,qdd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq + J, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,q,qdd] */
-    q_weight(P, tW, c_k_HY_0_q_qdd, NULL, qs_fw);
-    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,qd,qd] */
-    q_weight(P, tW, c_k_HY_0_qd_qd, NULL, qs_fw);
-    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,qdd] */
     q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qdd, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq + J, J);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[n,m,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_inertia_x: 2*b*h*rho/a * HX_HX[m,q,n,qd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_inertia_y: 2*a*h*rho/b * HY_HY[m,q,n,qd] */
     q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qd, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, 2*a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_kronx(s->Nx, s->Ny, s->nqx, 2*a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * c_k_HX_0_q_qdd[p] + (-b*h*rho) * c_k_HX_0_qd_qd[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qdd, tz_psi, qs_tmp, dr0_dq);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((b*h*rho) * f_qdd_txP_psi_tz_psi[p] + (Omegadot*b*h*rho/a) * c_k_HX_0_q_q[p] + (2*Omega*b*h*rho/a) * c_k_HX_0_qd_q[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dq);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((Omega*b*h*rho/a) * c_k_HX_0_q_q[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dq);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*b*h*rho) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dqd);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((Omega*b*h*rho/a) * c_k_HX_0_q_q[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dqd);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*b*h*rho) * c_k_HX_0_qd_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-Omega*b*h*rho/a) * c_k_HX_0_q_q[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, drm_dOmega);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-Omegadot*b*h*rho) * f_q_txP_psi_tz_psi[p] + (-2*Omega*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*b*h*rho/a) * c_k_HX_0_q_q[p] + (b*h*rho/a) * c_k_HX_0_qdd_q[p] + (b*h*rho/a) * c_k_HX_0_qd_qd[p]);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((a*h*rho/b) * c_k_HY_0_q_qdd[p] + (a*h*rho/b) * c_k_HY_0_qd_qd[p]);
+    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, 1.0, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq + J, J);
 
     Jv[0] = dr0_dOmega;
     for (int n = 0; n < J; ++n) {
@@ -1111,95 +1068,84 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
-    const double *tf11_mono_mat = s->tab[11]; (void)tf11_mono_mat;
-    const double *tf13_OmegaOmega_gemv_q = s->tab[13]; (void)tf13_OmegaOmega_gemv_q;
-    const double *tf14_mono_gemv_q = s->tab[14]; (void)tf14_mono_gemv_q;
+    const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
+    const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
+    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
+    const double *tf9_mono_mat = s->tab[9]; (void)tf9_mono_mat;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
-    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_q_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_q = w; w += s->Ny * P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
-    double *c_k_HX_0_q_qd = w; w += P;
     double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *k_HX_0_qd = w; w += s->Nx * P;
     double *c_k_HX_0_qd_qd = w; w += P;
-    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_qd = w; w += s->Ny * P;
     double *c_k_HY_0_qd_qd = w; w += P;
     double *Mm0 = w; w += J;
     memset(Mm0, 0, sizeof(double) * (size_t)(J));
     double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
     double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_d_zeta_psi, k_HY_0_qd);
-    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
     /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
-    axpy(J, 1.0, tf10_mono_vec, Mm0);
+    axpy(J, 1.0, tf8_mono_vec, Mm0);
     /* fused: 1 * [(a*b*h*rho) psi_psi][mat] */
-    mat_add(J, 1.0, tf11_mono_mat, 0, M, J);
+    mat_add(J, 1.0, tf9_mono_mat, 0, M, J);
     /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][q] */
-    gemv_add(J, Omega*Omega, tf13_OmegaOmega_gemv_q, q, Rm);
+    gemv_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, q, Rm);
     /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][q] */
-    gemv_add(J, 1.0, tf14_mono_gemv_q, q, Rm);
+    gemv_add(J, 1.0, tf12_mono_gemv_q, q, Rm);
     /* foreshortening_coriolis: b*h*rho/2 * psi_HX[m,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,m,q] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Mm0);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, M, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,q] */
     q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_q, 1, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 1, M, J);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 1, M, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,q,qd] */
-    q_weight(P, tW, c_k_HX_0_q_qd, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 2*Omega*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,q] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -2*Omega*b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,q,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -1.0/2.0*pow(Omega, 2)*b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, b*h*rho/a, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, Rm);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,qd,qd] */
-    q_weight(P, tW, c_k_HY_0_qd_qd, NULL, qs_fw);
-    q_vx(s->Nx, s->Ny, s->nqx, s->nqz, a*h*rho/b, qs_fw, k_HY_0_q, tx_d_zeta_psi, qs_tmp, Rm);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*b*h*rho) * c_k_HX_0_q_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Mm0);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*Omega*b*h*rho) * c_k_HX_0_q_qd[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*Omega*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*b*h*rho/a) * c_k_HX_0_q_q[p] + (b*h*rho/a) * c_k_HX_0_qd_qd[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((a*h*rho/b) * c_k_HY_0_qd_qd[p]);
+    q_vx(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HY_0_q, tx_psi, qs_tmp, Rm);
 
     for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
 }
@@ -1215,47 +1161,42 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
-    const double *tf12_Omega_bil_q_qd = s->tab[12]; (void)tf12_Omega_bil_q_qd;
-    const double *tf9_mono_bil_q_q = s->tab[9]; (void)tf9_mono_bil_q_q;
+    const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
+    const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
+    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
+    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += s->Nx * P;
     double *k_HX_0_qd = w; w += s->Nx * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
     double *M0n = w; w += J;
     memset(M0n, 0, sizeof(double) * (size_t)(J));
     double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
     double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
 
     double M00 = 0.0, R0 = 0.0;
     /* fused: 1 * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
-    M00 += (1.0) * bilinear(J, tf9_mono_bil_q_q, q, q);
+    M00 += (1.0) * bilinear(J, tf7_mono_bil_q_q, q, q);
     /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
-    axpy(J, 1.0, tf10_mono_vec, M0n);
+    axpy(J, 1.0, tf8_mono_vec, M0n);
     /* fused: Omega * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
-    R0 += (Omega) * bilinear(J, tf12_Omega_bil_q_qd, q, qd);
+    R0 += (Omega) * bilinear(J, tf10_Omega_bil_q_qd, q, qd);
     /* hub_inertia: J_oh * 1[] */
     M00 += J_oh;
     /* rigid_body_inertia: a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
@@ -1263,15 +1204,16 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
     /* foreshortening_centrifugal: b*h*rho/(4*a) * HX_HX[q,q,q,q] */
     M00 += ((1.0/4.0)*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_q_q);
     /* foreshortening_coriolis: b*h*rho/2 * psi_HX[n,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, (1.0/2.0)*b*h*rho, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,n,q] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, -b*h*rho, qs_fw, k_HX_0_q, tz_d_xi_psi, qs_tmp, M0n);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,qd,qd] */
     R0 += (-b*h*rho) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_qd_qd);
     /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[q,q,q,qd] */
     R0 += (Omega*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*b*h*rho) * c_k_HX_0_q_q[p]);
+    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * f_q_txP_psi_tz_psi[p]);
+    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
 
     return M00 * Omegadot + dot(J, M0n, qdd) + R0;
 }
@@ -1287,127 +1229,105 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf13_OmegaOmega_gemv_q = s->tab[13]; (void)tf13_OmegaOmega_gemv_q;
-    const double *tf14_mono_gemv_q = s->tab[14]; (void)tf14_mono_gemv_q;
+    const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
+    const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
-    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
-    const double *tzP_psi = s->tab[6]; (void)tzP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
+    const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *f_q_txP_psi_tz_psi = w; w += P;
+    double *k_HX_0_q = w; w += s->Nx * P;
     double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *f_q_txP_psi_tz_psi = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_qdd_tz_d_xi_psi = w; w += s->Nx * P;
+    double *zc_qdd_tz_psi = w; w += s->Nx * P;
     double *c_k_HX_0_q_qdd = w; w += P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *k_HX_0_qdd = w; w += s->Nx * P;
-    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_q_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_q = w; w += s->Ny * P;
-    double *xc_qdd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_qdd_tx_psi = w; w += s->Ny * P;
     double *c_k_HY_0_q_qdd = w; w += P;
-    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_qd = w; w += s->Ny * P;
     double *c_k_HY_0_qd_qd = w; w += P;
     double *k_HY_0_qdd = w; w += s->Ny * P;
     double *qs_fw = w; w += s->nqx * s->nqz;
-    memset(qs_fw, 0, sizeof(double) * (size_t)(s->nqx * s->nqz));
     double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    memset(qs_tmp, 0, sizeof(double) * (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_d_xi_psi, k_HX_0_qd);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qdd, zc_qdd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qdd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qdd);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_d_xi_psi, k_HX_0_qdd);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qdd, xc_qdd_tx_d_zeta_psi);
-    q_field(s->Ny, P, xc_qdd_tx_d_zeta_psi, k_HY_0_q, c_k_HY_0_q_qdd);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_d_zeta_psi, k_HY_0_qd);
-    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qdd_tx_d_zeta_psi, k_HY_0_qdd);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
+    q_field(s->Nx, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qdd, xc_qdd_tx_psi);
+    q_field(s->Ny, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
     memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
     /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][mat] */
-    mat_add(J, Omega*Omega, tf13_OmegaOmega_gemv_q, 0, Jq, J);
+    mat_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, 0, Jq, J);
     /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][mat] */
-    mat_add(J, 1.0, tf14_mono_gemv_q, 0, Jq, J);
+    mat_add(J, 1.0, tf12_mono_gemv_q, 0, Jq, J);
     /* foreshortening_coriolis: Omegadot*b*h*rho * psi_HX[m,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,qd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[n,m,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[q,m,n] */
-    q_weight(P, tW, f_q_txP_psi_tz_psi, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,n] */
-    q_weight(P, tW, f_qd_txP_psi_tz_psi, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,n,q,q] */
-    q_weight(P, tW, c_k_HX_0_q_q, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -1.0/2.0*pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/a * HX_HX[m,q,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 1, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq, J);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,q,qdd] */
-    q_weight(P, tW, c_k_HX_0_q_qdd, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,qd,qd] */
-    q_weight(P, tW, c_k_HX_0_qd_qd, NULL, qs_fw);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,qdd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jq, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,q,qdd] */
-    q_weight(P, tW, c_k_HY_0_q_qdd, NULL, qs_fw);
-    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,qd,qd] */
-    q_weight(P, tW, c_k_HY_0_qd_qd, NULL, qs_fw);
-    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,qdd] */
     q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qdd, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jq, J);
+    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_d_xi_psi, NULL, 0, 0, Jqd, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[n,m,q] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_d_xi_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_inertia_x: 2*b*h*rho/a * HX_HX[m,q,n,qd] */
     q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*b*h*rho/a, qs_tmp, tz_d_xi_psi, tz_d_xi_psi, NULL, 0, 0, Jqd, J);
+    q_kronz(s->Nx, s->Ny, s->nqz, 2*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_inertia_y: 2*a*h*rho/b * HY_HY[m,q,n,qd] */
     q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qd, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, 2*a*h*rho/b, qs_tmp, tx_d_zeta_psi, tx_d_zeta_psi, NULL, 0, 0, Jqd, J);
+    q_kronx(s->Nx, s->Ny, s->nqx, 2*a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jqd, J);
+    /* pairings collected per vector field / kernel */
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-Omegadot*b*h*rho) * f_q_txP_psi_tz_psi[p] + (-2*Omega*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*b*h*rho/a) * c_k_HX_0_q_q[p] + (b*h*rho/a) * c_k_HX_0_q_qdd[p] + (b*h*rho/a) * c_k_HX_0_qd_qd[p]);
+    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(s->Nx, s->Ny, s->nqz, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((a*h*rho/b) * c_k_HY_0_q_qdd[p] + (a*h*rho/b) * c_k_HY_0_qd_qd[p]);
+    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
+    q_kronx(s->Nx, s->Ny, s->nqx, 1.0, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq, J);
 
 }
 #endif
@@ -1422,49 +1342,44 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
-    const double *tf16_mono_bil_qd_qd = s->tab[16]; (void)tf16_mono_bil_qd_qd;
-    const double *tf17_OmegaOmega_bil_q_q = s->tab[17]; (void)tf17_OmegaOmega_bil_q_q;
+    const double *tf14_mono_bil_qd_qd = s->tab[14]; (void)tf14_mono_bil_qd_qd;
+    const double *tf15_OmegaOmega_bil_q_q = s->tab[15]; (void)tf15_OmegaOmega_bil_q_q;
+    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
-    const double *tx_d_zeta_psi = s->tab[7]; (void)tx_d_zeta_psi;
-    const double *tzP_HY = s->tab[8]; (void)tzP_HY;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    const double *tx_psi = s->tab[4]; (void)tx_psi;
+    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
-    double *c_k_HX_0_q_qd = w; w += P;
     double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *xc_q_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_q_tx_psi = w; w += s->Ny * P;
     double *k_HY_0_q = w; w += s->Ny * P;
-    double *xc_qd_tx_d_zeta_psi = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += s->Ny * P;
     double *c_k_HY_0_q_qd = w; w += P;
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, q, xc_q_tx_d_zeta_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_d_zeta_psi, k_HY_0_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_d_zeta_psi, qd, xc_qd_tx_d_zeta_psi);
-    q_field(s->Ny, P, xc_qd_tx_d_zeta_psi, k_HY_0_q, c_k_HY_0_q_qd);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
+    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
+    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_q, c_k_HY_0_q_qd);
 
     double E = 0.0;
     /* fused: 1 * [(a*b*h*rho/2) psi_psi][qd,qd] */
-    E += (1.0) * bilinear(J, tf16_mono_bil_qd_qd, qd, qd);
+    E += (1.0) * bilinear(J, tf14_mono_bil_qd_qd, qd, qd);
     /* fused: Omega * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][qd] */
-    E += (Omega) * dot(J, tf10_mono_vec, qd);
+    E += (Omega) * dot(J, tf8_mono_vec, qd);
     /* fused: Omega*Omega * [(a*b*h*rho/2) psi_psi + (-R*b*h*rho/2) one_HX + (-a*b*h*rho/2) xi_HX][q,q] */
-    E += (Omega*Omega) * bilinear(J, tf17_OmegaOmega_bil_q_q, q, q);
+    E += (Omega*Omega) * bilinear(J, tf15_OmegaOmega_bil_q_q, q, q);
     /* hub_inertia: J_oh*Omega**2/2 * 1[] */
     E += (1.0/2.0)*J_oh*pow(Omega, 2);
     /* rigid_body_inertia: Omega**2*a*b*h*rho*(3*R**2 + 3*R*a + a**2)/6 * 1[] */
@@ -1492,11 +1407,11 @@ static double quadrature_strain_energy(const plate_model *s, const double *q)
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
     const int P = s->nqx * s->nqz;
     (void)P;
-    const double *tf18_mono_bil_q_q = s->tab[18]; (void)tf18_mono_bil_q_q;
+    const double *tf16_mono_bil_q_q = s->tab[16]; (void)tf16_mono_bil_q_q;
 
     double E = 0.0;
     /* fused: 1 * [(D*b/(2*a**3)) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (-D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/(2*b**3)) psi_yy_psi_yy][q,q] */
-    E += (1.0) * bilinear(J, tf18_mono_bil_q_q, q, q);
+    E += (1.0) * bilinear(J, tf16_mono_bil_q_q, q, q);
 
     return E;
 }
@@ -1511,36 +1426,31 @@ static double quadrature_hub_momentum(const plate_model *s, const double *q, con
     const int P = s->nqx * s->nqz;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf10_mono_vec = s->tab[10]; (void)tf10_mono_vec;
-    const double *tf9_mono_bil_q_q = s->tab[9]; (void)tf9_mono_bil_q_q;
+    const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
+    const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
-    const double *tz_d_xi_psi = s->tab[0]; (void)tz_d_xi_psi;
-    const double *tz_psi = s->tab[5]; (void)tz_psi;
+    const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += s->Nx * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_q_tz_d_xi_psi = w; w += s->Nx * P;
     double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_d_xi_psi = w; w += s->Nx * P;
-    double *c_k_HX_0_q_qd = w; w += P;
     double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
     q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, q, zc_q_tz_d_xi_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_d_xi_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_d_xi_psi, qd, zc_qd_tz_d_xi_psi);
-    q_field(s->Nx, P, zc_qd_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
+    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_d_xi_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
 
     double E = 0.0;
     /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][qd] */
-    E += (1.0) * dot(J, tf10_mono_vec, qd);
+    E += (1.0) * dot(J, tf8_mono_vec, qd);
     /* fused: Omega * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
-    E += (Omega) * bilinear(J, tf9_mono_bil_q_q, q, q);
+    E += (Omega) * bilinear(J, tf7_mono_bil_q_q, q, q);
     /* hub_inertia: J_oh*Omega * 1[] */
     E += J_oh*Omega;
     /* rigid_body_inertia: Omega*a*b*h*rho*(3*R**2 + 3*R*a + a**2)/3 * 1[] */
