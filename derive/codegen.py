@@ -250,6 +250,13 @@ def tensors_used(data: dict, effects) -> list[str]:
     return [t for t in data["tensors"] if t in used]
 
 
+def _constant(data: dict, dest: str, effects) -> bool:
+    """Whether a block of the mass matrix is a constant of the model (no state,
+    no hub speed in any of its records): then it is factored once at model build."""
+    return all(all(sl in ("m", "n") for sl in r["slots"]) and all(not t["mono"] for t in r["terms"])
+               for r in _records(data, dest, effects))
+
+
 def render_variant(data: dict, effects) -> dict[str, str]:
     """C source and metadata of one effect-set variant: ``{filename: text}``."""
     effects = tuple(e for e in data["effects"] if e in set(effects))
@@ -274,6 +281,7 @@ def render_variant(data: dict, effects) -> dict[str, str]:
             "prefix": prefix, "fields": sorted(set().union(*(b.fields for b in bodies.values()))),
             "schemes": {sch: {"ops": {fn: " + ".join(b.cost) or "0" for fn, b in bs.items()}}
                         for sch, bs in schemes.items()},
+            "constant_mass": {dest: _constant(data, dest, effects) for dest in ("Mmn", "M0n")},
             "quadrature": {"tensors": [t for t in tensors_used(data, effects)
                                        if data["tensors"][t]["storage"] == "factors"],
                            "tables": tables.recipes}}

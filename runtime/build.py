@@ -106,7 +106,7 @@ def variant_metadata(structure: str, effects: tuple[str, ...]) -> dict:
 
 def _glue(structure: str, prefix: str, motion: str) -> str:
     """Binds the variant's kernel functions to the generic system context."""
-    lines = [f'#include "{prefix}.h"', '#include "ode.h"', '#include "system.h"', '#include "work.h"']
+    lines = [f'#include "{prefix}.h"', '#include "ode.h"', '#include "linalg.h"', '#include "system.h"', '#include "work.h"']
     if motion == "free":
         lines.append(f"static void free_mf(const void *s, const double *q, const double *qd, double Omega, "
                      f"double tau, double *M, double *Q) {{ {prefix}_free_mass_forces((const {structure}_model *)s, "
@@ -114,8 +114,11 @@ def _glue(structure: str, prefix: str, motion: str) -> str:
         lines.append(f"static void jac(const void *s, const double *q, const double *qd, double Omega, double Omegadot, "
                      f"const double *qdd, double *Jq, double *Jv) {{ {prefix}_free_jacobian((const {structure}_model *)s, "
                      f"q, qd, Omega, Omegadot, qdd, Jq, Jv); }}")
+        lines.append(f"static int solve(const void *s, int n, double *M, double *Q) {{ const {structure}_model *m = s; "
+                     "return m->mass_L ? block_solve_hub(n - 1, m->mass_L, m->mass_x, m->mass_sxs, M, Q) "
+                     ": cholesky_solve(n, M, Q); }")
         lines.append("void system_bind(system_ctx *c) { c->free_mf = free_mf; c->prescribed_mf = 0; "
-                     "c->jacobian = jac; c->prescribed = 0; }")
+                     "c->jacobian = jac; c->prescribed = 0; c->solve = solve; }")
         lines.append("void work_bind(work_ctx *w) { w->hub_momentum = 0; w->damping = 0; }")
     else:
         lines.append(f"static void prescribed_mf(const void *s, const double *q, const double *qd, double Omega, "
@@ -124,8 +127,10 @@ def _glue(structure: str, prefix: str, motion: str) -> str:
         lines.append(f"static void jac(const void *s, const double *q, const double *qd, double Omega, double Omegadot, "
                      f"const double *qdd, double *Jq, double *Jv) {{ {prefix}_prescribed_jacobian((const {structure}_model *)s, "
                      f"q, qd, Omega, Omegadot, qdd, Jq, Jv); }}")
+        lines.append(f"static int solve(const void *s, int n, double *M, double *Q) {{ const {structure}_model *m = s; "
+                     "if (!m->mass_L) return cholesky_solve(n, M, Q); cholesky_substitute(n, m->mass_L, Q); return 0; }")
         lines.append("void system_bind(system_ctx *c) { c->prescribed_mf = prescribed_mf; c->free_mf = 0; "
-                     "c->jacobian = jac; c->prescribed = 1; }")
+                     "c->jacobian = jac; c->prescribed = 1; c->solve = solve; }")
         # the hub momentum for the work quadrature (csrc/work.h)
         lines.append(f"static double hub_momentum(const void *s, const double *q, const double *qd, double Omega) "
                      f"{{ return {prefix}_hub_momentum((const {structure}_model *)s, q, qd, Omega); }}")

@@ -83,7 +83,7 @@ class Model:
     """Generated kernels of one variant with their coefficient arrays filled in."""
 
     def __init__(self, body, hub: Hub, Nx: int, Ny: int, effects, motion: str, tip=None, damping=None,
-                 extended: bool | None = None, scheme: str | None = None):
+                 extended: bool | None = None, scheme: str | None = None, solver: str | None = None):
         from . import extensions as X
         structure = X.structure_of(body, hub, tip, damping, extended)
         if motion not in MOTIONS:
@@ -135,6 +135,28 @@ class Model:
         self.work = np.zeros(max(1, int(self._fn["work_size"](s))))
         s.work = self.ffi.cast("double *", self.work.ctypes.data)
         self.n = self.J + 1 if motion == "free" else self.J
+        if solver not in (None, "block", "cholesky"):
+            raise ValueError(f"solver must be 'block' or 'cholesky', not {solver!r}")
+        self.solver = "cholesky"
+        if solver != "cholesky":
+            self._factor_constant_mass(meta.get("constant_mass", {}))
+
+    def _factor_constant_mass(self, constant: dict) -> None:
+        """Factor a constant modal mass block once (``zero``, ``foac``): the
+        right-hand side then solves by block elimination on the hub row
+        (``linalg.c: block_solve_hub``), the hub pivot being the effective hub
+        inertia, instead of a Cholesky factorization per call."""
+        if not constant.get("Mmn"):
+            return
+        M = self.mass_matrix(np.zeros(self.J))
+        block = M[1:, 1:] if self.motion == "free" else M
+        self._mass_L = np.ascontiguousarray(np.linalg.cholesky(block))
+        self.solver = "block"
+        self.struct.mass_L = self._ptr(self._mass_L)
+        if self.motion == "free" and constant.get("M0n"):
+            self._mass_x = np.ascontiguousarray(np.linalg.solve(block, M[1:, 0]))
+            self.struct.mass_x = self._ptr(self._mass_x)
+            self.struct.mass_sxs = float(M[0, 1:] @ self._mass_x)
 
     # -- plumbing --------------------------------------------------------
     def _ptr(self, arr: np.ndarray):
@@ -232,18 +254,21 @@ def damping_matrix(structure: str, effects, values: dict, Nx: int, Ny: int) -> n
 
 def build_model(body, hub: Hub, Nx: int, Ny: int, order: str = "hoc", motion: str = "free",
                 effects=None, tip=None, damping=None, extended: bool | None = None,
-                scheme: str | None = None) -> Model:
+                scheme: str | None = None, solver: str | None = None) -> Model:
     """Kernels of a model order (or an explicit effect set) for one body
     (a :class:`Plate`, or a :class:`Beam` with ``Ny = 1``); with a setting angle
     (``hub.setting_angle``), a ``tip`` or ``damping`` (runtime.scene_sections),
     the extended structure and, by default, the order's effects of the families
     asked for, without those that vanish (``runtime.extensions``).  ``scheme``
     (``"legendre"`` or ``"quadrature"``, see ``runtime.schemes``) forces a
-    contraction scheme; by default the one with fewer operations is used."""
+    contraction scheme; by default the one with fewer operations is used.
+    ``solver="cholesky"`` factors the whole mass matrix at every right-hand
+    side even where its modal block is constant (default: that block is
+    factored once, ``"block"``)."""
     if body.structure == "beam" and Ny != 1:
         raise ValueError("a beam has one mode family: use Ny = 1")
     if effects is None:
         from .extensions import resolve
         effects = resolve(order, body, hub, tip, damping, extended=extended).effects
     return Model(body, hub, Nx, Ny, tuple(effects), motion, tip=tip, damping=damping, extended=extended,
-                 scheme=scheme)
+                 scheme=scheme, solver=solver)

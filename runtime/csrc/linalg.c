@@ -45,3 +45,27 @@ int cholesky_solve(int n, double *A, double *b)
     cholesky_substitute(n, A, b);
     return 0;
 }
+
+int block_solve_hub(int J, const double *L, const double *x0, double sxs, double *M, double *b)
+{
+    const int n = J + 1;
+    const double *s = M + 1;                          /* M[0][1..J] */
+    double *y = b + 1;
+    cholesky_substitute(J, L, y);                     /* y = M[1:,1:]^-1 b[1:] */
+    if (!x0) {
+        double *x = M + n;                            /* scratch: the modal rows are not needed */
+        for (int i = 0; i < J; ++i) x[i] = s[i];
+        cholesky_substitute(J, L, x);
+        sxs = 0.0;
+        for (int i = 0; i < J; ++i) sxs += s[i] * x[i];
+        x0 = x;
+    }
+    const double piv = M[0] - sxs;
+    if (!(piv > 0.0) || !isfinite(piv)) return 1;
+    double sy = 0.0;
+    for (int i = 0; i < J; ++i) sy += s[i] * y[i];
+    const double a0 = (b[0] - sy) / piv;
+    b[0] = a0;
+    for (int i = 0; i < J; ++i) y[i] -= x0[i] * a0;
+    return 0;
+}

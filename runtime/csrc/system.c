@@ -93,7 +93,7 @@ int system_rhs(void *vctx, double t, const double *y, double *dydt)
     if (c->prescribed) {
         const double *q = y, *qd = y + J;
         c->prescribed_mf(c->model, q, qd, v, dv, c->M, c->Q);
-        int bad = cholesky_solve(J, c->M, c->Q);
+        int bad = c->solve ? c->solve(c->model, J, c->M, c->Q) : cholesky_solve(J, c->M, c->Q);
         if (bad) { c->fail_pivot = bad - 1; return SYSTEM_MASS_NOT_PD; }
         memcpy(dydt, qd, sizeof(double) * (size_t)J);
         memcpy(dydt + J, c->Q, sizeof(double) * (size_t)J);
@@ -101,7 +101,7 @@ int system_rhs(void *vctx, double t, const double *y, double *dydt)
         const double *q = y + 1, *qd = y + J + 2;
         const double Omega = y[J + 1];
         c->free_mf(c->model, q, qd, Omega, v, c->M, c->Q);
-        int bad = cholesky_solve(J + 1, c->M, c->Q);
+        int bad = c->solve ? c->solve(c->model, J + 1, c->M, c->Q) : cholesky_solve(J + 1, c->M, c->Q);
         if (bad) { c->fail_pivot = bad - 1; return SYSTEM_MASS_NOT_PD; }
         memcpy(dydt, y + J + 1, sizeof(double) * (size_t)(J + 1));   /* theta' = Omega, q' = qd */
         memcpy(dydt + J + 1, c->Q, sizeof(double) * (size_t)(J + 1));

@@ -49,6 +49,9 @@ enum system_code {
     SYSTEM_DEFLECTION = 1        /* check: |w_tip| beyond max_tip              */
 };
 
+/* Solve M vdot = Q in place (Q becomes vdot); 0, or 1 + the row of the failing pivot. */
+typedef int (*mass_solve_fn)(const void *model, int n, double *M, double *Q);
+
 typedef struct {
     const void *model;      /* <structure>_model*, with its work buffer         */
     int J;
@@ -56,6 +59,7 @@ typedef struct {
     free_mf_fn free_mf;
     prescribed_mf_fn prescribed_mf;
     jacobian_fn jacobian;   /* free: Jq (J+1)xJ, Jv (J+1)x(J+1); prescribed: Jq, Jqd JxJ */
+    mass_solve_fn solve;    /* the model's solver (constant blocks factored once), or NULL: Cholesky */
     motion drive;
     double *M, *Q;          /* scratch: (J+1)^2 and J+1 doubles                */
     const double *tip;      /* psi_j at the deflection monitor point, J doubles */
