@@ -207,9 +207,9 @@ class QuadBody:
         """Per-record scratch (fw, then a tmp of the largest size any pairing needs)."""
         self._scratch = True
         self.scratch.update({"qs_fw", "qs_tmp"})
-        self.temps["qs_fw"] = "s->nqx * s->nqz"
-        self.temps["qs_tmp"] = ("(s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz "
-                                ": s->Ny * s->Ny * s->nqx) + J")
+        self.temps["qs_fw"] = "NQX * NQZ"
+        self.temps["qs_tmp"] = ("(NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ "
+                                ": NY * NY * NQX) + J")
         return "qs_fw", "qs_tmp"
 
     def _label(self, kernel):
@@ -222,21 +222,21 @@ class QuadBody:
     # -- contractions of a vector with a 1-D table --------------------------
     def _zc(self, vec, table):
         """tP[r][p] = sum_s v[r,s] table[s][h]."""
-        return self._partial(f"zc_{vec}_{table}", "s->Nx * P",
-                             f"q_zc(s->Nx, s->Ny, s->nqx, s->nqz, {table}, {vec}, zc_{vec}_{table});",
+        return self._partial(f"zc_{vec}_{table}", "NX * P",
+                             f"q_zc(NX, NY, NQX, NQZ, {table}, {vec}, zc_{vec}_{table});",
                              "Nx*Ny*H")
 
     def _xc(self, vec, table):
         """tP[s][p] = sum_r v[r,s] table[r][g]."""
-        return self._partial(f"xc_{vec}_{table}", "s->Ny * P",
-                             f"q_xc(s->Nx, s->Ny, s->nqx, s->nqz, {table}, {vec}, xc_{vec}_{table});",
+        return self._partial(f"xc_{vec}_{table}", "NY * P",
+                             f"q_xc(NX, NY, NQX, NQZ, {table}, {vec}, xc_{vec}_{table});",
                              "Nx*Ny*G")
 
     def _scalar_field(self, xP, ztab, vec):
         """f[p] = sum_r xP[r][p] sum_s v[r,s] ztab[s][h] (a rank-1 kernel's field)."""
         t = self._zc(vec, ztab)
         name = f"f_{vec}_{xP}_{ztab}"
-        return self._partial(name, "P", f"q_field(s->Nx, P, {xP}, {t}, {name});", "Nx*P")
+        return self._partial(name, "P", f"q_field(NX, P, {xP}, {t}, {name});", "Nx*P")
 
     # -- sides -------------------------------------------------------------
     def side(self, kernel: tuple, labels: tuple) -> Field:
@@ -270,13 +270,13 @@ class QuadBody:
             fac = form["z_factors"]
             t = self._zc(vec, self._factor(fac[con_i], self._label(fac[con_i]), "z", False))
             KP = self._full(kernel, lab, "x", True)
-            self._partial(name, "s->Nx * P", f"q_keep(s->Nx, P, {KP}, {keep}, {t}, {name});", "Nx*Nx*P")
+            self._partial(name, "NX * P", f"q_keep(NX, P, {KP}, {keep}, {t}, {name});", "Nx*Nx*P")
             f = Field("z", name, self._factor(fac[free_i], self._label(fac[free_i]), "z", False))
         elif fx == "outer" and fz == "full":
             fac = form["x_factors"]
             t = self._xc(vec, self._factor(fac[con_i], self._label(fac[con_i]), "x", False))
             KP = self._full(kernel, lab, "z", True)
-            self._partial(name, "s->Ny * P", f"q_keep(s->Ny, P, {KP}, {keep}, {t}, {name});", "Ny*Ny*P")
+            self._partial(name, "NY * P", f"q_keep(NY, P, {KP}, {keep}, {t}, {name});", "Ny*Ny*P")
             f = Field("x", name, self._factor(fac[free_i], self._label(fac[free_i]), "x", False))
         elif fx == "outer" and fz == "outer":
             fxa, fza = form["x_factors"], form["z_factors"]
@@ -288,9 +288,9 @@ class QuadBody:
                       self._factor(fza[free_i], self._label(fza[free_i]), "z", True))
         else:
             KxP, KzP = self._full(kernel, lab, "x", True), self._full(kernel, lab, "z", True)
-            tmp = self.temp(f"kt_{lab}", "s->Nx * s->Ny * P")
+            tmp = self.temp(f"kt_{lab}", "NX * NY * P")
             self.scratch.add(tmp)
-            self._partial(name, "J * P", f"q_keep_dense(s->Nx, s->Ny, P, {KxP}, {KzP}, {keep}, {vec}, {tmp}, {name});",
+            self._partial(name, "J * P", f"q_keep_dense(NX, NY, P, {KxP}, {KzP}, {keep}, {vec}, {tmp}, {name});",
                           "(Nx*Ny*Ny + Nx*Nx*Ny)*P")
             f = Field("d", name)
         self._keeps[key] = f
@@ -301,10 +301,10 @@ class QuadBody:
         name = f"c_{f.U or f.a}_{vec}"
         if f.kind == "z":
             t = self._zc(vec, f.a)
-            return self._partial(name, "P", f"q_field(s->Nx, P, {t}, {f.U}, {name});", "Nx*P")
+            return self._partial(name, "P", f"q_field(NX, P, {t}, {f.U}, {name});", "Nx*P")
         if f.kind == "x":
             t = self._xc(vec, f.a)
-            return self._partial(name, "P", f"q_field(s->Ny, P, {t}, {f.U}, {name});", "Ny*P")
+            return self._partial(name, "P", f"q_field(NY, P, {t}, {f.U}, {name});", "Ny*P")
         if f.kind == "b":
             g = self._scalar_field(f.aP, f.az, vec)
             if not f.U:
@@ -382,15 +382,15 @@ class QuadBody:
         c = "1.0"
         if v.kind == "b":
             self.lines.append(self._wsum(W, fields, v.U, fw))
-            self.lines.append(f"q_vb(s->Nx, s->Ny, s->nqx, s->nqz, {c}, {fw}, {v.a}, {v.az}, {tmp}, {out});")
+            self.lines.append(f"q_vb(NX, NY, NQX, NQZ, {c}, {fw}, {v.a}, {v.az}, {tmp}, {out});")
             self.cost += ["Nx*P + J*H"]
             return
         self.lines.append(self._wsum(W, fields, "", fw))
         if v.kind == "z":
-            self.lines.append(f"q_vz(s->Nx, s->Ny, s->nqx, s->nqz, {c}, {fw}, {v.U}, {v.a}, {tmp}, {out});")
+            self.lines.append(f"q_vz(NX, NY, NQX, NQZ, {c}, {fw}, {v.U}, {v.a}, {tmp}, {out});")
             self.cost += ["Nx*P + J*H"]
         elif v.kind == "x":
-            self.lines.append(f"q_vx(s->Nx, s->Ny, s->nqx, s->nqz, {c}, {fw}, {v.U}, {v.a}, {tmp}, {out});")
+            self.lines.append(f"q_vx(NX, NY, NQX, NQZ, {c}, {fw}, {v.U}, {v.a}, {tmp}, {out});")
             self.cost += ["Ny*P + J*G"]
         else:
             self.lines.append(f"q_vd(J, P, {c}, {fw}, {v.U}, {out});")
@@ -403,7 +403,7 @@ class QuadBody:
         if not f.U:
             return Field("z", f.aP, f.az)
         name = f"bz_{f.U}_{f.aP}"
-        self._partial(name, "s->Nx * P", f"q_scale_rows(s->Nx, P, {f.U}, {f.aP}, {name});", "Nx*P")
+        self._partial(name, "NX * P", f"q_scale_rows(NX, P, {f.U}, {f.aP}, {name});", "Nx*P")
         return Field("z", name, f.az)
 
     def _as_x(self, f: Field) -> Field:
@@ -412,7 +412,7 @@ class QuadBody:
         if not f.U:
             return Field("x", f.azP, f.a)
         name = f"bx_{f.U}_{f.azP}"
-        self._partial(name, "s->Ny * P", f"q_scale_rows(s->Ny, P, {f.U}, {f.azP}, {name});", "Ny*P")
+        self._partial(name, "NY * P", f"q_scale_rows(NY, P, {f.U}, {f.azP}, {name});", "Ny*P")
         return Field("x", name, f.a)
 
     def _dense(self, f: Field, tag: str) -> str:
@@ -421,11 +421,11 @@ class QuadBody:
         name = self.temp(f"qd_{tag}", "J * P")
         self.scratch.add(name)
         if f.kind == "z":
-            self.lines.append(f"q_dense_z(s->Nx, s->Ny, s->nqx, s->nqz, {f.U}, {f.a}, {name});")
+            self.lines.append(f"q_dense_z(NX, NY, NQX, NQZ, {f.U}, {f.a}, {name});")
         elif f.kind == "x":
-            self.lines.append(f"q_dense_x(s->Nx, s->Ny, s->nqx, s->nqz, {f.U}, {f.a}, {name});")
+            self.lines.append(f"q_dense_x(NX, NY, NQX, NQZ, {f.U}, {f.a}, {name});")
         else:
-            self.lines.append(f"q_dense_b(s->Nx, s->Ny, s->nqx, s->nqz, {f.U or 'NULL'}, {f.a}, {f.az}, {name});")
+            self.lines.append(f"q_dense_b(NX, NY, NQX, NQZ, {f.U or 'NULL'}, {f.a}, {f.az}, {name});")
         self.cost.append("J*P")
         return name
 
@@ -438,12 +438,12 @@ class QuadBody:
             r, k = conv(r), conv(k)
         sym = int(r.U == k.U and r.a == k.a)
         if r.kind == k.kind == "z":
-            self.lines.append(f"q_xz(s->Nx, s->nqx, s->nqz, {W}, {r.U}, {k.U}, {sym}, {tmp});")
-            self.lines.append(f"q_kronz(s->Nx, s->Ny, s->nqz, {c}, {tmp}, {r.a}, {k.a}, NULL, 0, {sym}, {out}, {ld});")
+            self.lines.append(f"q_xz(NX, NQX, NQZ, {W}, {r.U}, {k.U}, {sym}, {tmp});")
+            self.lines.append(f"q_kronz(NX, NY, NQZ, {c}, {tmp}, {r.a}, {k.a}, NULL, 0, {sym}, {out}, {ld});")
             self.cost += [f"Nx*Nx*P/{1 + sym}", f"J*J*H/{1 + sym}"]
         elif r.kind == k.kind == "x":
-            self.lines.append(f"q_xx(s->Ny, s->nqx, s->nqz, {W}, {r.U}, {k.U}, {sym}, {tmp});")
-            self.lines.append(f"q_kronx(s->Nx, s->Ny, s->nqx, {c}, {tmp}, {r.a}, {k.a}, NULL, 0, {sym}, {out}, {ld});")
+            self.lines.append(f"q_xx(NY, NQX, NQZ, {W}, {r.U}, {k.U}, {sym}, {tmp});")
+            self.lines.append(f"q_kronx(NX, NY, NQX, {c}, {tmp}, {r.a}, {k.a}, NULL, 0, {sym}, {out}, {ld});")
             self.cost += [f"Ny*Ny*P/{1 + sym}", f"J*J*G/{1 + sym}"]
         else:
             d1, d2 = self._dense(r, "r"), self._dense(k, "c")
@@ -466,25 +466,25 @@ class QuadBody:
         self.lines.append(self._wsum(W, fields, "", fw))
         if form["x"] == "full":
             KP = self._full(kernel, lab, "x", True)
-            self.lines.append(f"q_kz(s->Nx, s->nqx, s->nqz, {fw}, {KP}, {k.trans}, {tmp});")
+            self.lines.append(f"q_kz(NX, NQX, NQZ, {fw}, {KP}, {k.trans}, {tmp});")
             self.cost.append("Nx*Nx*P")
             if form["z"] == "outer":
                 fa = form["z_factors"]
                 a = self._factor(fa[i0], self._label(fa[i0]), "z", False)
                 b = self._factor(fa[i1], self._label(fa[i1]), "z", False)
-                self.lines.append(f"q_kronz(s->Nx, s->Ny, s->nqz, {c}, {tmp}, {a}, {b}, NULL, 0, 0, {out}, {ld});")
+                self.lines.append(f"q_kronz(NX, NY, NQZ, {c}, {tmp}, {a}, {b}, NULL, 0, 0, {out}, {ld});")
             else:
                 Kz = self._full(kernel, lab, "z", False)
-                self.lines.append(f"q_kronz(s->Nx, s->Ny, s->nqz, {c}, {tmp}, NULL, NULL, {Kz}, {k.trans}, 0, {out}, {ld});")
+                self.lines.append(f"q_kronz(NX, NY, NQZ, {c}, {tmp}, NULL, NULL, {Kz}, {k.trans}, 0, {out}, {ld});")
             self.cost.append("J*J*H")
             return
         fa = form["x_factors"]
         if form["z"] == "full":
             KP = self._full(kernel, lab, "z", True)
-            self.lines.append(f"q_kx(s->Ny, s->nqx, s->nqz, {fw}, {KP}, {k.trans}, {tmp});")
+            self.lines.append(f"q_kx(NY, NQX, NQZ, {fw}, {KP}, {k.trans}, {tmp});")
             a = self._factor(fa[i0], self._label(fa[i0]), "x", False)
             b = self._factor(fa[i1], self._label(fa[i1]), "x", False)
-            self.lines.append(f"q_kronx(s->Nx, s->Ny, s->nqx, {c}, {tmp}, {a}, {b}, NULL, 0, 0, {out}, {ld});")
+            self.lines.append(f"q_kronx(NX, NY, NQX, {c}, {tmp}, {a}, {b}, NULL, 0, 0, {out}, {ld});")
             self.cost += ["Ny*Ny*P", "J*J*G"]
             return
         # outer in both directions
@@ -493,8 +493,8 @@ class QuadBody:
         fz = form["z_factors"]
         az = self._factor(fz[i0], self._label(fz[i0]), "z", False)
         bz = self._factor(fz[i1], self._label(fz[i1]), "z", False)
-        self.lines.append(f"q_xz(s->Nx, s->nqx, s->nqz, {fw}, {aP}, {bP}, 0, {tmp});")
-        self.lines.append(f"q_kronz(s->Nx, s->Ny, s->nqz, {c}, {tmp}, {az}, {bz}, NULL, 0, 0, {out}, {ld});")
+        self.lines.append(f"q_xz(NX, NQX, NQZ, {fw}, {aP}, {bP}, 0, {tmp});")
+        self.lines.append(f"q_kronz(NX, NY, NQZ, {c}, {tmp}, {az}, {bz}, NULL, 0, 0, {out}, {ld});")
         self.cost += ["Nx*Nx*P", "J*J*H"]
 
     # -- fused dense records -----------------------------------------------------

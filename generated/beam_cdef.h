@@ -22,6 +22,7 @@ typedef struct beam_model {
     ...;
 } beam_model;
 size_t beam_zero_work_size(const beam_model *s);
+int beam_zero_compiled_sizes(int *sz);
 void beam_zero_free_mass_forces(const beam_model *s, const double *q, const double *qd, double Omega, double tau, double *M, double *Q);
 void beam_zero_free_jacobian(const beam_model *s, const double *q, const double *qd, double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv);
 void beam_zero_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd, double Omega, double Omegadot, double *M, double *Q);
@@ -31,6 +32,7 @@ double beam_zero_kinetic_energy(const beam_model *s, const double *q, const doub
 double beam_zero_strain_energy(const beam_model *s, const double *q);
 double beam_zero_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega);
 size_t beam_foac_work_size(const beam_model *s);
+int beam_foac_compiled_sizes(int *sz);
 void beam_foac_free_mass_forces(const beam_model *s, const double *q, const double *qd, double Omega, double tau, double *M, double *Q);
 void beam_foac_free_jacobian(const beam_model *s, const double *q, const double *qd, double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv);
 void beam_foac_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd, double Omega, double Omegadot, double *M, double *Q);
@@ -40,6 +42,7 @@ double beam_foac_kinetic_energy(const beam_model *s, const double *q, const doub
 double beam_foac_strain_energy(const beam_model *s, const double *q);
 double beam_foac_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega);
 size_t beam_hoc_work_size(const beam_model *s);
+int beam_hoc_compiled_sizes(int *sz);
 void beam_hoc_free_mass_forces(const beam_model *s, const double *q, const double *qd, double Omega, double tau, double *M, double *Q);
 void beam_hoc_free_jacobian(const beam_model *s, const double *q, const double *qd, double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv);
 void beam_hoc_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd, double Omega, double Omegadot, double *M, double *Q);

@@ -32,6 +32,35 @@
 #include "beam_hoc.h"
 #include "contract.h"
 
+/* Sizes: compiled in for one mode count and grid (runtime.build with sizes:
+ * -DROTPLATE_NX=.. -DROTPLATE_NY=.. -DROTPLATE_NQX=.. -DROTPLATE_NQZ=..), so
+ * that the compiler unrolls the short loops; else read from the model. */
+#ifdef ROTPLATE_NX
+#define NX ROTPLATE_NX
+#define NY ROTPLATE_NY
+#define NQX ROTPLATE_NQX
+#define NQZ ROTPLATE_NQZ
+#define NJ (ROTPLATE_NX * ROTPLATE_NY)
+#else
+#define NX (s->Nx)
+#define NY (s->Ny)
+#define NQX (s->nqx)
+#define NQZ (s->nqz)
+#define NJ (s->J)
+#endif
+
+/* 1 and the compiled sizes (Nx, Ny, nqx, nqz) in sz, or 0 for size-generic code. */
+int beam_hoc_compiled_sizes(int *sz)
+{
+#ifdef ROTPLATE_NX
+    sz[0] = NX; sz[1] = NY; sz[2] = NQX; sz[3] = NQZ;
+    return 1;
+#else
+    (void)sz;
+    return 0;
+#endif
+}
+
 /* Scratch doubles the functions below need in s->work (the larger scheme). */
 size_t beam_hoc_work_size(const beam_model *s)
 {
@@ -46,14 +75,14 @@ size_t beam_hoc_work_size(const beam_model *s)
     k = 2 * (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre kinetic_energy */
     k = 0; if (k > n) n = k;  /* legendre strain_energy */
     k = (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre hub_momentum */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 5 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_mass_forces */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 5 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + (size_t)(J) + 4 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature hub_torque */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 3 * (size_t)(J) + 8 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_jacobian */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 5 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_jacobian */
-    k = 4 * (size_t)(P) + 3 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature kinetic_energy */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + 2 * (size_t)(J) + (size_t)(NQX * NQZ) + 4 * (size_t)(NX * P) + 5 * (size_t)(P); if (k > n) n = k;  /* quadrature free_mass_forces */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + 2 * (size_t)(J) + (size_t)(NQX * NQZ) + 4 * (size_t)(NX * P) + 5 * (size_t)(P); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + (size_t)(J) + (size_t)(NQX * NQZ) + 4 * (size_t)(NX * P) + 4 * (size_t)(P); if (k > n) n = k;  /* quadrature hub_torque */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + 3 * (size_t)(J) + (size_t)(NQX * NQZ) + 6 * (size_t)(NX * P) + 8 * (size_t)(P); if (k > n) n = k;  /* quadrature free_jacobian */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + (size_t)(NQX * NQZ) + 6 * (size_t)(NX * P) + 5 * (size_t)(P); if (k > n) n = k;  /* quadrature prescribed_jacobian */
+    k = 3 * (size_t)(NX * P) + 4 * (size_t)(P); if (k > n) n = k;  /* quadrature kinetic_energy */
     k = 0; if (k > n) n = k;  /* quadrature strain_energy */
-    k = 4 * (size_t)(P) + 3 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature hub_momentum */
+    k = 3 * (size_t)(NX * P) + 4 * (size_t)(P); if (k > n) n = k;  /* quadrature hub_momentum */
     (void)J; (void)P;
     return n;
 }
@@ -61,11 +90,12 @@ size_t beam_hoc_work_size(const beam_model *s)
 /* ---------------------------------------------------------------------------
  * scheme "legendre"
  */
+#ifndef WITHOUT_LEGENDRE
 #ifndef WITHOUT_FREE_HUB
 static void legendre_free_mass_forces(const beam_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -168,7 +198,7 @@ static void legendre_free_mass_forces(const beam_model *s, const double *q, cons
 static void legendre_free_jacobian(const beam_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -323,7 +353,7 @@ static void legendre_free_jacobian(const beam_model *s, const double *q, const d
 static void legendre_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -391,7 +421,7 @@ static void legendre_prescribed_mass_forces(const beam_model *s, const double *q
 static double legendre_hub_torque(const beam_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -457,7 +487,7 @@ static double legendre_hub_torque(const beam_model *s, const double *q, const do
 static void legendre_prescribed_jacobian(const beam_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -529,7 +559,7 @@ static void legendre_prescribed_jacobian(const beam_model *s, const double *q, c
 
 static double legendre_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -586,7 +616,7 @@ static double legendre_kinetic_energy(const beam_model *s, const double *q, cons
 
 static double legendre_strain_energy(const beam_model *s, const double *q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -601,7 +631,7 @@ static double legendre_strain_energy(const beam_model *s, const double *q)
 
 static double legendre_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -649,20 +679,22 @@ static double legendre_hub_momentum(const beam_model *s, const double *q, const 
 
     return E;
 }
+#endif
 
 /* ---------------------------------------------------------------------------
  * scheme "quadrature"
  */
+#ifndef WITHOUT_QUADRATURE
 #ifndef WITHOUT_FREE_HUB
 static void quadrature_free_mass_forces(const beam_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
@@ -676,30 +708,30 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
     double *c_k_HX_0_q_q = w; w += P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *M0n = w; w += J;
     memset(M0n, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
 
     memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
     double M00 = 0.0, R0 = 0.0;
@@ -724,8 +756,8 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
     /* foreshortening_coriolis: rhoA/2 * psi_HX[n,q,q] */
     /* foreshortening_coriolis: -rhoA * psi_HX[q,n,q] */
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(NX, NY, NQZ, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
     /* foreshortening_coriolis: -rhoA * psi_HX[q,qd,qd] */
     R0 += (-rhoA) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_qd_qd);
     /* foreshortening_centrifugal: Omega*rhoA/a * HX_HX[q,q,q,qd] */
@@ -736,13 +768,13 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,qd,qd] */
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*rhoA) * c_k_HX_0_q_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*Omega*rhoA) * c_k_HX_0_qd_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*Omega*rhoA) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*rhoA/a) * c_k_HX_0_q_q[p] + (rhoA/a) * c_k_HX_0_qd_qd[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
 
     M[0] = M00;
     for (int n = 0; n < J; ++n) {
@@ -756,12 +788,12 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
 static void quadrature_free_jacobian(const beam_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
@@ -773,15 +805,15 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qdd_tz_psi = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
+    double *zc_qdd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qdd = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *k_HX_0_qdd = w; w += s->Nx * P;
+    double *k_HX_0_qdd = w; w += NX * P;
     double *f_qdd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
@@ -793,22 +825,22 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
     memset(dr0_dqd, 0, sizeof(double) * (size_t)(J));
     double *drm_dOmega = w; w += J;
     memset(drm_dOmega, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
-    q_field(s->Nx, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
-    q_field(s->Nx, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qdd, zc_qdd_tz_psi);
+    q_field(NX, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_field(NX, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
 
     memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
     memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
@@ -842,54 +874,54 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
     /* foreshortening_coriolis: -2*rhoA * psi_HX[qd,m,q] */
     /* foreshortening_centrifugal: -Omega*rhoA/a * HX_HX[m,q,q,q] */
     /* foreshortening_coriolis: Omegadot*rhoA * psi_HX[m,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,n,qd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -Omegadot*rhoA * psi_HX[n,m,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, -Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -Omegadot*rhoA * psi_HX[q,m,n] */
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[qd,m,n] */
     /* foreshortening_centrifugal: -Omega**2*rhoA/(2*a) * HX_HX[m,n,q,q] */
     /* foreshortening_centrifugal: -Omega**2*rhoA/a * HX_HX[m,q,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(NX, NY, NQZ, -pow(Omega, 2)*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq + J, J);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,n,q,qdd] */
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,n,qd,qd] */
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,n,qdd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[n,m,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, -2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_inertia_x: 2*rhoA/a * HX_HX[m,q,n,qd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * c_k_HX_0_q_qdd[p] + (-rhoA) * c_k_HX_0_qd_qd[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qdd, tz_psi, qs_tmp, dr0_dq);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_qdd, tz_psi, qs_tmp, dr0_dq);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((rhoA) * f_qdd_txP_psi_tz_psi[p] + (Omegadot*rhoA/a) * c_k_HX_0_q_q[p] + (2*Omega*rhoA/a) * c_k_HX_0_qd_q[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dq);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dq);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((Omega*rhoA/a) * c_k_HX_0_q_q[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dq);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dq);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*rhoA) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dqd);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dqd);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((Omega*rhoA/a) * c_k_HX_0_q_q[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dqd);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dqd);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*rhoA) * c_k_HX_0_qd_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*rhoA) * f_qd_txP_psi_tz_psi[p] + (-Omega*rhoA/a) * c_k_HX_0_q_q[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, drm_dOmega);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, drm_dOmega);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-Omegadot*rhoA) * f_q_txP_psi_tz_psi[p] + (-2*Omega*rhoA) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*rhoA/a) * c_k_HX_0_q_q[p] + (rhoA/a) * c_k_HX_0_qdd_q[p] + (rhoA/a) * c_k_HX_0_qd_qd[p]);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_kz(NX, NQX, NQZ, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
 
     Jv[0] = dr0_dOmega;
     for (int n = 0; n < J; ++n) {
@@ -904,12 +936,12 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
 static void quadrature_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
@@ -921,30 +953,30 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
     double *c_k_HX_0_q_q = w; w += P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *Mm0 = w; w += J;
     memset(Mm0, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
     /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][vec] */
@@ -958,21 +990,21 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
     /* foreshortening_coriolis: rhoA/2 * psi_HX[m,q,q] */
     /* foreshortening_coriolis: -rhoA * psi_HX[q,m,q] */
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(NX, NY, NQZ, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,q,qd] */
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[qd,m,q] */
     /* foreshortening_centrifugal: -Omega**2*rhoA/(2*a) * HX_HX[m,q,q,q] */
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,qd,qd] */
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*rhoA) * c_k_HX_0_q_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Mm0);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Mm0);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*Omega*rhoA) * c_k_HX_0_q_qd[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*Omega*rhoA) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*rhoA/a) * c_k_HX_0_q_q[p] + (rhoA/a) * c_k_HX_0_qd_qd[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
 
     for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
 }
@@ -980,12 +1012,12 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
 static double quadrature_hub_torque(const beam_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf6_mono_bil_q_q = s->tab[6]; (void)tf6_mono_bil_q_q;
@@ -996,26 +1028,26 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
     double *c_k_HX_0_q_q = w; w += P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
     double *M0n = w; w += J;
     memset(M0n, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
 
     double M00 = 0.0, R0 = 0.0;
     /* fused: 1 * [(a*rhoA) psi_psi + (-R*rhoA) one_HX + (-a*rhoA) xi_HX][q,q] */
@@ -1038,9 +1070,9 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
     R0 += (Omega*rhoA/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*rhoA) * c_k_HX_0_q_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-rhoA) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
 
     return M00 * Omegadot + dot(J, M0n, qdd) + R0;
 }
@@ -1048,12 +1080,12 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
 static void quadrature_prescribed_jacobian(const beam_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
@@ -1063,30 +1095,30 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_qdd_tz_psi = w; w += s->Nx * P;
+    double *zc_qdd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qdd = w; w += P;
     double *c_k_HX_0_qd_qd = w; w += P;
-    double *k_HX_0_qdd = w; w += s->Nx * P;
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
-    q_field(s->Nx, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    double *k_HX_0_qdd = w; w += NX * P;
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qdd, zc_qdd_tz_psi);
+    q_field(NX, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_keep(NX, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
     memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
@@ -1095,50 +1127,50 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
     /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][mat] */
     mat_add(J, 1.0, tf11_mono_gemv_q, 0, Jq, J);
     /* foreshortening_coriolis: Omegadot*rhoA * psi_HX[m,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,n,qd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -Omegadot*rhoA * psi_HX[n,m,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, -Omegadot*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -Omegadot*rhoA * psi_HX[q,m,n] */
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[qd,m,n] */
     /* foreshortening_centrifugal: -Omega**2*rhoA/(2*a) * HX_HX[m,n,q,q] */
     /* foreshortening_centrifugal: -Omega**2*rhoA/a * HX_HX[m,q,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(NX, NY, NQZ, -pow(Omega, 2)*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq, J);
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,n,q,qdd] */
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,n,qd,qd] */
     /* foreshortening_inertia_x: rhoA/a * HX_HX[m,q,n,qdd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: 2*Omega*rhoA * psi_HX[m,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_coriolis: -2*Omega*rhoA * psi_HX[n,m,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, -2*Omega*rhoA, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_inertia_x: 2*rhoA/a * HX_HX[m,q,n,qd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*rhoA/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-Omegadot*rhoA) * f_q_txP_psi_tz_psi[p] + (-2*Omega*rhoA) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*rhoA/a) * c_k_HX_0_q_q[p] + (rhoA/a) * c_k_HX_0_q_qdd[p] + (rhoA/a) * c_k_HX_0_qd_qd[p]);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_kz(NX, NQX, NQZ, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
 
 }
 #endif
 
 static double quadrature_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf13_mono_bil_qd_qd = s->tab[13]; (void)tf13_mono_bil_qd_qd;
@@ -1147,20 +1179,20 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += NX * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
 
     double E = 0.0;
     /* fused: 1 * [(a*rhoA/2) psi_psi][qd,qd] */
@@ -1187,12 +1219,12 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
 
 static double quadrature_strain_energy(const beam_model *s, const double *q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf15_mono_bil_q_q = s->tab[15]; (void)tf15_mono_bil_q_q;
 
@@ -1205,12 +1237,12 @@ static double quadrature_strain_energy(const beam_model *s, const double *q)
 
 static double quadrature_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf6_mono_bil_q_q = s->tab[6]; (void)tf6_mono_bil_q_q;
@@ -1218,20 +1250,20 @@ static double quadrature_hub_momentum(const beam_model *s, const double *q, cons
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += NX * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
 
     double E = 0.0;
     /* fused: 1 * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][qd] */
@@ -1251,11 +1283,18 @@ static double quadrature_hub_momentum(const beam_model *s, const double *q, cons
 
     return E;
 }
+#endif
 
 /* ---------------------------------------------------------------------------
  * public entry points: the scheme the model was built with
  */
+#if defined(WITHOUT_LEGENDRE)
+#define SCHEME(fn) quadrature_##fn
+#elif defined(WITHOUT_QUADRATURE)
+#define SCHEME(fn) legendre_##fn
+#else
 #define SCHEME(fn) (s->scheme == 1 ? quadrature_##fn : legendre_##fn)
+#endif
 
 #ifndef WITHOUT_FREE_HUB
 /* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */

@@ -7,6 +7,7 @@
 #include "beam_model.h"
 
 size_t beam_hoc_work_size(const beam_model *s);
+int beam_hoc_compiled_sizes(int *sz);
 #ifndef WITHOUT_FREE_HUB
 void beam_hoc_free_mass_forces(const beam_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q);

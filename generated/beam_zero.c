@@ -28,6 +28,35 @@
 #include "beam_zero.h"
 #include "contract.h"
 
+/* Sizes: compiled in for one mode count and grid (runtime.build with sizes:
+ * -DROTPLATE_NX=.. -DROTPLATE_NY=.. -DROTPLATE_NQX=.. -DROTPLATE_NQZ=..), so
+ * that the compiler unrolls the short loops; else read from the model. */
+#ifdef ROTPLATE_NX
+#define NX ROTPLATE_NX
+#define NY ROTPLATE_NY
+#define NQX ROTPLATE_NQX
+#define NQZ ROTPLATE_NQZ
+#define NJ (ROTPLATE_NX * ROTPLATE_NY)
+#else
+#define NX (s->Nx)
+#define NY (s->Ny)
+#define NQX (s->nqx)
+#define NQZ (s->nqz)
+#define NJ (s->J)
+#endif
+
+/* 1 and the compiled sizes (Nx, Ny, nqx, nqz) in sz, or 0 for size-generic code. */
+int beam_zero_compiled_sizes(int *sz)
+{
+#ifdef ROTPLATE_NX
+    sz[0] = NX; sz[1] = NY; sz[2] = NQX; sz[3] = NQZ;
+    return 1;
+#else
+    (void)sz;
+    return 0;
+#endif
+}
+
 /* Scratch doubles the functions below need in s->work (the larger scheme). */
 size_t beam_zero_work_size(const beam_model *s)
 {
@@ -57,11 +86,12 @@ size_t beam_zero_work_size(const beam_model *s)
 /* ---------------------------------------------------------------------------
  * scheme "legendre"
  */
+#ifndef WITHOUT_LEGENDRE
 #ifndef WITHOUT_FREE_HUB
 static void legendre_free_mass_forces(const beam_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -104,7 +134,7 @@ static void legendre_free_mass_forces(const beam_model *s, const double *q, cons
 static void legendre_free_jacobian(const beam_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -147,7 +177,7 @@ static void legendre_free_jacobian(const beam_model *s, const double *q, const d
 static void legendre_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -175,7 +205,7 @@ static void legendre_prescribed_mass_forces(const beam_model *s, const double *q
 static double legendre_hub_torque(const beam_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -203,7 +233,7 @@ static double legendre_hub_torque(const beam_model *s, const double *q, const do
 static void legendre_prescribed_jacobian(const beam_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -221,7 +251,7 @@ static void legendre_prescribed_jacobian(const beam_model *s, const double *q, c
 
 static double legendre_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -246,7 +276,7 @@ static double legendre_kinetic_energy(const beam_model *s, const double *q, cons
 
 static double legendre_strain_energy(const beam_model *s, const double *q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -261,7 +291,7 @@ static double legendre_strain_energy(const beam_model *s, const double *q)
 
 static double legendre_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -281,20 +311,22 @@ static double legendre_hub_momentum(const beam_model *s, const double *q, const 
 
     return E;
 }
+#endif
 
 /* ---------------------------------------------------------------------------
  * scheme "quadrature"
  */
+#ifndef WITHOUT_QUADRATURE
 #ifndef WITHOUT_FREE_HUB
 static void quadrature_free_mass_forces(const beam_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
@@ -337,12 +369,12 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
 static void quadrature_free_jacobian(const beam_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf2_Omega_bil_q_qd = s->tab[2]; (void)tf2_Omega_bil_q_qd;
     const double *tf3_OmegaOmega_gemv_q = s->tab[3]; (void)tf3_OmegaOmega_gemv_q;
@@ -386,12 +418,12 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
 static void quadrature_prescribed_mass_forces(const beam_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
@@ -418,12 +450,12 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
 static double quadrature_hub_torque(const beam_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
@@ -449,12 +481,12 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
 static void quadrature_prescribed_jacobian(const beam_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf3_OmegaOmega_gemv_q = s->tab[3]; (void)tf3_OmegaOmega_gemv_q;
     const double *tf4_mono_gemv_q = s->tab[4]; (void)tf4_mono_gemv_q;
@@ -471,12 +503,12 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
 
 static double quadrature_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
     const double *tf6_mono_bil_qd_qd = s->tab[6]; (void)tf6_mono_bil_qd_qd;
@@ -498,12 +530,12 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
 
 static double quadrature_strain_energy(const beam_model *s, const double *q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
 
@@ -516,12 +548,12 @@ static double quadrature_strain_energy(const beam_model *s, const double *q)
 
 static double quadrature_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
@@ -538,11 +570,18 @@ static double quadrature_hub_momentum(const beam_model *s, const double *q, cons
 
     return E;
 }
+#endif
 
 /* ---------------------------------------------------------------------------
  * public entry points: the scheme the model was built with
  */
+#if defined(WITHOUT_LEGENDRE)
+#define SCHEME(fn) quadrature_##fn
+#elif defined(WITHOUT_QUADRATURE)
+#define SCHEME(fn) legendre_##fn
+#else
 #define SCHEME(fn) (s->scheme == 1 ? quadrature_##fn : legendre_##fn)
+#endif
 
 #ifndef WITHOUT_FREE_HUB
 /* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */

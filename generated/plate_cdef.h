@@ -27,6 +27,7 @@ typedef struct plate_model {
     ...;
 } plate_model;
 size_t plate_zero_work_size(const plate_model *s);
+int plate_zero_compiled_sizes(int *sz);
 void plate_zero_free_mass_forces(const plate_model *s, const double *q, const double *qd, double Omega, double tau, double *M, double *Q);
 void plate_zero_free_jacobian(const plate_model *s, const double *q, const double *qd, double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv);
 void plate_zero_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd, double Omega, double Omegadot, double *M, double *Q);
@@ -36,6 +37,7 @@ double plate_zero_kinetic_energy(const plate_model *s, const double *q, const do
 double plate_zero_strain_energy(const plate_model *s, const double *q);
 double plate_zero_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega);
 size_t plate_foac_work_size(const plate_model *s);
+int plate_foac_compiled_sizes(int *sz);
 void plate_foac_free_mass_forces(const plate_model *s, const double *q, const double *qd, double Omega, double tau, double *M, double *Q);
 void plate_foac_free_jacobian(const plate_model *s, const double *q, const double *qd, double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv);
 void plate_foac_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd, double Omega, double Omegadot, double *M, double *Q);
@@ -45,6 +47,7 @@ double plate_foac_kinetic_energy(const plate_model *s, const double *q, const do
 double plate_foac_strain_energy(const plate_model *s, const double *q);
 double plate_foac_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega);
 size_t plate_hoc_work_size(const plate_model *s);
+int plate_hoc_compiled_sizes(int *sz);
 void plate_hoc_free_mass_forces(const plate_model *s, const double *q, const double *qd, double Omega, double tau, double *M, double *Q);
 void plate_hoc_free_jacobian(const plate_model *s, const double *q, const double *qd, double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv);
 void plate_hoc_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd, double Omega, double Omegadot, double *M, double *Q);

@@ -29,6 +29,35 @@
 #include "plate_foac.h"
 #include "contract.h"
 
+/* Sizes: compiled in for one mode count and grid (runtime.build with sizes:
+ * -DROTPLATE_NX=.. -DROTPLATE_NY=.. -DROTPLATE_NQX=.. -DROTPLATE_NQZ=..), so
+ * that the compiler unrolls the short loops; else read from the model. */
+#ifdef ROTPLATE_NX
+#define NX ROTPLATE_NX
+#define NY ROTPLATE_NY
+#define NQX ROTPLATE_NQX
+#define NQZ ROTPLATE_NQZ
+#define NJ (ROTPLATE_NX * ROTPLATE_NY)
+#else
+#define NX (s->Nx)
+#define NY (s->Ny)
+#define NQX (s->nqx)
+#define NQZ (s->nqz)
+#define NJ (s->J)
+#endif
+
+/* 1 and the compiled sizes (Nx, Ny, nqx, nqz) in sz, or 0 for size-generic code. */
+int plate_foac_compiled_sizes(int *sz)
+{
+#ifdef ROTPLATE_NX
+    sz[0] = NX; sz[1] = NY; sz[2] = NQX; sz[3] = NQZ;
+    return 1;
+#else
+    (void)sz;
+    return 0;
+#endif
+}
+
 /* Scratch doubles the functions below need in s->work (the larger scheme). */
 size_t plate_foac_work_size(const plate_model *s)
 {
@@ -58,11 +87,12 @@ size_t plate_foac_work_size(const plate_model *s)
 /* ---------------------------------------------------------------------------
  * scheme "legendre"
  */
+#ifndef WITHOUT_LEGENDRE
 #ifndef WITHOUT_FREE_HUB
 static void legendre_free_mass_forces(const plate_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -125,7 +155,7 @@ static void legendre_free_mass_forces(const plate_model *s, const double *q, con
 static void legendre_free_jacobian(const plate_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -200,7 +230,7 @@ static void legendre_free_jacobian(const plate_model *s, const double *q, const 
 static void legendre_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -240,7 +270,7 @@ static void legendre_prescribed_mass_forces(const plate_model *s, const double *
 static double legendre_hub_torque(const plate_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -276,7 +306,7 @@ static double legendre_hub_torque(const plate_model *s, const double *q, const d
 static void legendre_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -306,7 +336,7 @@ static void legendre_prescribed_jacobian(const plate_model *s, const double *q, 
 
 static double legendre_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -335,7 +365,7 @@ static double legendre_kinetic_energy(const plate_model *s, const double *q, con
 
 static double legendre_strain_energy(const plate_model *s, const double *q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -356,7 +386,7 @@ static double legendre_strain_energy(const plate_model *s, const double *q)
 
 static double legendre_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -380,20 +410,22 @@ static double legendre_hub_momentum(const plate_model *s, const double *q, const
 
     return E;
 }
+#endif
 
 /* ---------------------------------------------------------------------------
  * scheme "quadrature"
  */
+#ifndef WITHOUT_QUADRATURE
 #ifndef WITHOUT_FREE_HUB
 static void quadrature_free_mass_forces(const plate_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
@@ -437,12 +469,12 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
 static void quadrature_free_jacobian(const plate_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf3_Omega_bil_q_qd = s->tab[3]; (void)tf3_Omega_bil_q_qd;
     const double *tf4_OmegaOmega_gemv_q = s->tab[4]; (void)tf4_OmegaOmega_gemv_q;
@@ -486,12 +518,12 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
 static void quadrature_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
     const double *tf2_mono_mat = s->tab[2]; (void)tf2_mono_mat;
@@ -518,12 +550,12 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
 static double quadrature_hub_torque(const plate_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
@@ -549,12 +581,12 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
 static void quadrature_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf4_OmegaOmega_gemv_q = s->tab[4]; (void)tf4_OmegaOmega_gemv_q;
     const double *tf5_mono_gemv_q = s->tab[5]; (void)tf5_mono_gemv_q;
@@ -571,12 +603,12 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
 
 static double quadrature_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
     const double *tf7_mono_bil_qd_qd = s->tab[7]; (void)tf7_mono_bil_qd_qd;
@@ -599,12 +631,12 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
 
 static double quadrature_strain_energy(const plate_model *s, const double *q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf9_mono_bil_q_q = s->tab[9]; (void)tf9_mono_bil_q_q;
 
@@ -617,12 +649,12 @@ static double quadrature_strain_energy(const plate_model *s, const double *q)
 
 static double quadrature_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf0_mono_bil_q_q = s->tab[0]; (void)tf0_mono_bil_q_q;
     const double *tf1_mono_vec = s->tab[1]; (void)tf1_mono_vec;
@@ -639,11 +671,18 @@ static double quadrature_hub_momentum(const plate_model *s, const double *q, con
 
     return E;
 }
+#endif
 
 /* ---------------------------------------------------------------------------
  * public entry points: the scheme the model was built with
  */
+#if defined(WITHOUT_LEGENDRE)
+#define SCHEME(fn) quadrature_##fn
+#elif defined(WITHOUT_QUADRATURE)
+#define SCHEME(fn) legendre_##fn
+#else
 #define SCHEME(fn) (s->scheme == 1 ? quadrature_##fn : legendre_##fn)
+#endif
 
 #ifndef WITHOUT_FREE_HUB
 /* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */

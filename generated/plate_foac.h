@@ -7,6 +7,7 @@
 #include "plate_model.h"
 
 size_t plate_foac_work_size(const plate_model *s);
+int plate_foac_compiled_sizes(int *sz);
 #ifndef WITHOUT_FREE_HUB
 void plate_foac_free_mass_forces(const plate_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q);

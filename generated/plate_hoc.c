@@ -33,6 +33,35 @@
 #include "plate_hoc.h"
 #include "contract.h"
 
+/* Sizes: compiled in for one mode count and grid (runtime.build with sizes:
+ * -DROTPLATE_NX=.. -DROTPLATE_NY=.. -DROTPLATE_NQX=.. -DROTPLATE_NQZ=..), so
+ * that the compiler unrolls the short loops; else read from the model. */
+#ifdef ROTPLATE_NX
+#define NX ROTPLATE_NX
+#define NY ROTPLATE_NY
+#define NQX ROTPLATE_NQX
+#define NQZ ROTPLATE_NQZ
+#define NJ (ROTPLATE_NX * ROTPLATE_NY)
+#else
+#define NX (s->Nx)
+#define NY (s->Ny)
+#define NQX (s->nqx)
+#define NQZ (s->nqz)
+#define NJ (s->J)
+#endif
+
+/* 1 and the compiled sizes (Nx, Ny, nqx, nqz) in sz, or 0 for size-generic code. */
+int plate_hoc_compiled_sizes(int *sz)
+{
+#ifdef ROTPLATE_NX
+    sz[0] = NX; sz[1] = NY; sz[2] = NQX; sz[3] = NQZ;
+    return 1;
+#else
+    (void)sz;
+    return 0;
+#endif
+}
+
 /* Scratch doubles the functions below need in s->work (the larger scheme). */
 size_t plate_hoc_work_size(const plate_model *s)
 {
@@ -47,14 +76,14 @@ size_t plate_hoc_work_size(const plate_model *s)
     k = 2 * (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + (size_t)(s->P_HY_HY) + (size_t)(s->P_HY_HY * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_HY_HY * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre kinetic_energy */
     k = 0; if (k > n) n = k;  /* legendre strain_energy */
     k = (size_t)(s->P_HX_HX) + (size_t)(s->P_HX_HX * J) + 4 * (size_t)(s->P_psi_HX) + (size_t)(s->P_psi_HX * J) + (size_t)(s->Pz_HX_HX * J) + (size_t)(s->Pz_psi_HX * J); if (k > n) n = k;  /* legendre hub_momentum */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 6 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + 4 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_mass_forces */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 2 * (size_t)(J) + 6 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + 4 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + (size_t)(J) + 4 * (size_t)(P) + 4 * (size_t)(s->Nx * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature hub_torque */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 3 * (size_t)(J) + 10 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + 6 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature free_jacobian */
-    k = (size_t)((s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J) + 7 * (size_t)(P) + 6 * (size_t)(s->Nx * P) + 6 * (size_t)(s->Ny * P) + (size_t)(s->nqx * s->nqz); if (k > n) n = k;  /* quadrature prescribed_jacobian */
-    k = 5 * (size_t)(P) + 3 * (size_t)(s->Nx * P) + 3 * (size_t)(s->Ny * P); if (k > n) n = k;  /* quadrature kinetic_energy */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + 2 * (size_t)(J) + (size_t)(NQX * NQZ) + 4 * (size_t)(NX * P) + 4 * (size_t)(NY * P) + 6 * (size_t)(P); if (k > n) n = k;  /* quadrature free_mass_forces */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + 2 * (size_t)(J) + (size_t)(NQX * NQZ) + 4 * (size_t)(NX * P) + 4 * (size_t)(NY * P) + 6 * (size_t)(P); if (k > n) n = k;  /* quadrature prescribed_mass_forces */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + (size_t)(J) + (size_t)(NQX * NQZ) + 4 * (size_t)(NX * P) + 4 * (size_t)(P); if (k > n) n = k;  /* quadrature hub_torque */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + 3 * (size_t)(J) + (size_t)(NQX * NQZ) + 6 * (size_t)(NX * P) + 6 * (size_t)(NY * P) + 10 * (size_t)(P); if (k > n) n = k;  /* quadrature free_jacobian */
+    k = (size_t)((NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J) + (size_t)(NQX * NQZ) + 6 * (size_t)(NX * P) + 6 * (size_t)(NY * P) + 7 * (size_t)(P); if (k > n) n = k;  /* quadrature prescribed_jacobian */
+    k = 3 * (size_t)(NX * P) + 3 * (size_t)(NY * P) + 5 * (size_t)(P); if (k > n) n = k;  /* quadrature kinetic_energy */
     k = 0; if (k > n) n = k;  /* quadrature strain_energy */
-    k = 4 * (size_t)(P) + 3 * (size_t)(s->Nx * P); if (k > n) n = k;  /* quadrature hub_momentum */
+    k = 3 * (size_t)(NX * P) + 4 * (size_t)(P); if (k > n) n = k;  /* quadrature hub_momentum */
     (void)J; (void)P;
     return n;
 }
@@ -62,11 +91,12 @@ size_t plate_hoc_work_size(const plate_model *s)
 /* ---------------------------------------------------------------------------
  * scheme "legendre"
  */
+#ifndef WITHOUT_LEGENDRE
 #ifndef WITHOUT_FREE_HUB
 static void legendre_free_mass_forces(const plate_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -189,7 +219,7 @@ static void legendre_free_mass_forces(const plate_model *s, const double *q, con
 static void legendre_free_jacobian(const plate_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -372,7 +402,7 @@ static void legendre_free_jacobian(const plate_model *s, const double *q, const 
 static void legendre_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -460,7 +490,7 @@ static void legendre_prescribed_mass_forces(const plate_model *s, const double *
 static double legendre_hub_torque(const plate_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -526,7 +556,7 @@ static double legendre_hub_torque(const plate_model *s, const double *q, const d
 static void legendre_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -626,7 +656,7 @@ static void legendre_prescribed_jacobian(const plate_model *s, const double *q, 
 
 static double legendre_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -691,7 +721,7 @@ static double legendre_kinetic_energy(const plate_model *s, const double *q, con
 
 static double legendre_strain_energy(const plate_model *s, const double *q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -712,7 +742,7 @@ static double legendre_strain_energy(const plate_model *s, const double *q)
 
 static double legendre_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -760,20 +790,22 @@ static double legendre_hub_momentum(const plate_model *s, const double *q, const
 
     return E;
 }
+#endif
 
 /* ---------------------------------------------------------------------------
  * scheme "quadrature"
  */
+#ifndef WITHOUT_QUADRATURE
 #ifndef WITHOUT_FREE_HUB
 static void quadrature_free_mass_forces(const plate_model *s, const double *q, const double *qd,
                                    double Omega, double tau, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
@@ -788,40 +820,40 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
     const double *tzP_HY = s->tab[6]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
     double *c_k_HX_0_q_q = w; w += P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *xc_q_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_q = w; w += s->Ny * P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *xc_q_tx_psi = w; w += NY * P;
+    double *k_HY_0_q = w; w += NY * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
-    double *xc_qd_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_qd = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += NY * P;
+    double *k_HY_0_qd = w; w += NY * P;
     double *c_k_HY_0_qd_qd = w; w += P;
     double *M0n = w; w += J;
     memset(M0n, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
-    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
     double M00 = 0.0, R0 = 0.0;
@@ -846,11 +878,11 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
     /* foreshortening_coriolis: b*h*rho/2 * psi_HX[n,q,q] */
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,n,q] */
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(NX, NY, NQZ, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,q] */
-    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_q, 1, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
+    q_xx(NY, NQX, NQZ, tW, k_HY_0_q, k_HY_0_q, 1, qs_tmp);
+    q_kronx(NX, NY, NQX, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 1, M + (J + 1) + 1, J + 1);
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,qd,qd] */
     R0 += (-b*h*rho) * q_ss(P, tW, f_q_txP_psi_tz_psi, c_k_HX_0_qd_qd);
     /* foreshortening_centrifugal: Omega*b*h*rho/a * HX_HX[q,q,q,qd] */
@@ -862,15 +894,15 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,qd,qd] */
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*b*h*rho) * c_k_HX_0_q_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*Omega*b*h*rho) * c_k_HX_0_qd_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*Omega*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*b*h*rho/a) * c_k_HX_0_q_q[p] + (b*h*rho/a) * c_k_HX_0_qd_qd[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((a*h*rho/b) * c_k_HY_0_qd_qd[p]);
-    q_vx(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HY_0_q, tx_psi, qs_tmp, Rm);
+    q_vx(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HY_0_q, tx_psi, qs_tmp, Rm);
 
     M[0] = M00;
     for (int n = 0; n < J; ++n) {
@@ -884,12 +916,12 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
 static void quadrature_free_jacobian(const plate_model *s, const double *q, const double *qd,
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
@@ -902,58 +934,58 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
     const double *tzP_HY = s->tab[6]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qdd_tz_psi = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
+    double *zc_qdd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qdd = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *k_HX_0_qdd = w; w += s->Nx * P;
+    double *k_HX_0_qdd = w; w += NX * P;
     double *f_qdd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_qdd_q = w; w += P;
-    double *xc_q_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_q = w; w += s->Ny * P;
-    double *xc_qdd_tx_psi = w; w += s->Ny * P;
+    double *xc_q_tx_psi = w; w += NY * P;
+    double *k_HY_0_q = w; w += NY * P;
+    double *xc_qdd_tx_psi = w; w += NY * P;
     double *c_k_HY_0_q_qdd = w; w += P;
-    double *xc_qd_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_qd = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += NY * P;
+    double *k_HY_0_qd = w; w += NY * P;
     double *c_k_HY_0_qd_qd = w; w += P;
-    double *k_HY_0_qdd = w; w += s->Ny * P;
+    double *k_HY_0_qdd = w; w += NY * P;
     double *dr0_dq = w; w += J;
     memset(dr0_dq, 0, sizeof(double) * (size_t)(J));
     double *dr0_dqd = w; w += J;
     memset(dr0_dqd, 0, sizeof(double) * (size_t)(J));
     double *drm_dOmega = w; w += J;
     memset(drm_dOmega, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
-    q_field(s->Nx, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
-    q_field(s->Nx, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qdd, xc_qdd_tx_psi);
-    q_field(s->Ny, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
-    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qdd, zc_qdd_tz_psi);
+    q_field(NX, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_field(NX, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, qdd, xc_qdd_tx_psi);
+    q_field(NY, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_keep(NY, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
     memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
@@ -987,65 +1019,65 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
     /* foreshortening_coriolis: -2*b*h*rho * psi_HX[qd,m,q] */
     /* foreshortening_centrifugal: -Omega*b*h*rho/a * HX_HX[m,q,q,q] */
     /* foreshortening_coriolis: Omegadot*b*h*rho * psi_HX[m,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,qd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[n,m,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, -Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[q,m,n] */
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,n] */
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,n,q,q] */
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/a * HX_HX[m,q,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(NX, NY, NQZ, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq + J, J);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,q,qdd] */
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,qd,qd] */
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,qdd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,q,qdd] */
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,qd,qd] */
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,qdd] */
-    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qdd, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq + J, J);
+    q_xx(NY, NQX, NQZ, tW, k_HY_0_q, k_HY_0_qdd, 0, qs_tmp);
+    q_kronx(NX, NY, NQX, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq + J, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[n,m,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, -2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_inertia_x: 2*b*h*rho/a * HX_HX[m,q,n,qd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* foreshortening_inertia_y: 2*a*h*rho/b * HY_HY[m,q,n,qd] */
-    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qd, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, 2*a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
+    q_xx(NY, NQX, NQZ, tW, k_HY_0_q, k_HY_0_qd, 0, qs_tmp);
+    q_kronx(NX, NY, NQX, 2*a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jv + (J + 1) + 1, J + 1);
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * c_k_HX_0_q_qdd[p] + (-b*h*rho) * c_k_HX_0_qd_qd[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, dr0_dq);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qdd, tz_psi, qs_tmp, dr0_dq);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_qdd, tz_psi, qs_tmp, dr0_dq);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((b*h*rho) * f_qdd_txP_psi_tz_psi[p] + (Omegadot*b*h*rho/a) * c_k_HX_0_q_q[p] + (2*Omega*b*h*rho/a) * c_k_HX_0_qd_q[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dq);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dq);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((Omega*b*h*rho/a) * c_k_HX_0_q_q[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dq);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dq);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*b*h*rho) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dqd);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_qd, tz_psi, qs_tmp, dr0_dqd);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((Omega*b*h*rho/a) * c_k_HX_0_q_q[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dqd);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, dr0_dqd);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*b*h*rho) * c_k_HX_0_qd_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, drm_dOmega);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-Omega*b*h*rho/a) * c_k_HX_0_q_q[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, drm_dOmega);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, drm_dOmega);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-Omegadot*b*h*rho) * f_q_txP_psi_tz_psi[p] + (-2*Omega*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*b*h*rho/a) * c_k_HX_0_q_q[p] + (b*h*rho/a) * c_k_HX_0_qdd_q[p] + (b*h*rho/a) * c_k_HX_0_qd_qd[p]);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
+    q_kz(NX, NQX, NQZ, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq + J, J);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((a*h*rho/b) * c_k_HY_0_q_qdd[p] + (a*h*rho/b) * c_k_HY_0_qd_qd[p]);
-    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, 1.0, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq + J, J);
+    q_kx(NY, NQX, NQZ, qs_fw, tzP_HY, 0, qs_tmp);
+    q_kronx(NX, NY, NQX, 1.0, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq + J, J);
 
     Jv[0] = dr0_dOmega;
     for (int n = 0; n < J; ++n) {
@@ -1060,12 +1092,12 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
 static void quadrature_prescribed_mass_forces(const plate_model *s, const double *q, const double *qd,
                                          double Omega, double Omegadot, double *M, double *Q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
@@ -1078,40 +1110,40 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
     const double *tzP_HY = s->tab[6]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
     double *c_k_HX_0_q_q = w; w += P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *xc_q_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_q = w; w += s->Ny * P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *xc_q_tx_psi = w; w += NY * P;
+    double *k_HY_0_q = w; w += NY * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *c_k_HX_0_qd_qd = w; w += P;
-    double *xc_qd_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_qd = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += NY * P;
+    double *k_HY_0_qd = w; w += NY * P;
     double *c_k_HY_0_qd_qd = w; w += P;
     double *Mm0 = w; w += J;
     memset(Mm0, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
-    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
     /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][vec] */
@@ -1125,11 +1157,11 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
     /* foreshortening_coriolis: b*h*rho/2 * psi_HX[m,q,q] */
     /* foreshortening_coriolis: -b*h*rho * psi_HX[q,m,q] */
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(NX, NY, NQZ, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, M, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,q] */
-    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_q, 1, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 1, M, J);
+    q_xx(NY, NQX, NQZ, tW, k_HY_0_q, k_HY_0_q, 1, qs_tmp);
+    q_kronx(NX, NY, NQX, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 1, M, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,q,qd] */
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,q] */
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,q,q,q] */
@@ -1137,15 +1169,15 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,qd,qd] */
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*b*h*rho) * c_k_HX_0_q_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Mm0);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Mm0);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Mm0);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((2*Omega*b*h*rho) * c_k_HX_0_q_qd[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, Rm);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-2*Omega*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*b*h*rho/a) * c_k_HX_0_q_q[p] + (b*h*rho/a) * c_k_HX_0_qd_qd[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, Rm);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((a*h*rho/b) * c_k_HY_0_qd_qd[p]);
-    q_vx(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HY_0_q, tx_psi, qs_tmp, Rm);
+    q_vx(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HY_0_q, tx_psi, qs_tmp, Rm);
 
     for (int n = 0; n < J; ++n) Q[n] = -Rm[n] - Mm0[n] * Omegadot;
 }
@@ -1153,12 +1185,12 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
 static double quadrature_hub_torque(const plate_model *s, const double *q, const double *qd,
                                const double *qdd, double Omega, double Omegadot)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
@@ -1169,26 +1201,26 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
     double *c_k_HX_0_q_q = w; w += P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *c_k_HX_0_qd_qd = w; w += P;
     double *c_k_HX_0_qd_q = w; w += P;
     double *M0n = w; w += J;
     memset(M0n, 0, sizeof(double) * (size_t)(J));
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
 
     double M00 = 0.0, R0 = 0.0;
     /* fused: 1 * [(a*b*h*rho) psi_psi + (-R*b*h*rho) one_HX + (-a*b*h*rho) xi_HX][q,q] */
@@ -1211,9 +1243,9 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
     R0 += (Omega*b*h*rho/a) * q_ss(P, tW, c_k_HX_0_q_q, c_k_HX_0_qd_q);
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * (((1.0/2.0)*b*h*rho) * c_k_HX_0_q_q[p]);
-    q_vb(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
+    q_vb(NX, NY, NQX, NQZ, 1.0, qs_fw, tx_psi, tz_psi, qs_tmp, M0n);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-b*h*rho) * f_q_txP_psi_tz_psi[p]);
-    q_vz(s->Nx, s->Ny, s->nqx, s->nqz, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
+    q_vz(NX, NY, NQX, NQZ, 1.0, qs_fw, k_HX_0_q, tz_psi, qs_tmp, M0n);
 
     return M00 * Omegadot + dot(J, M0n, qdd) + R0;
 }
@@ -1221,12 +1253,12 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
 static void quadrature_prescribed_jacobian(const plate_model *s, const double *q, const double *qd,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
@@ -1237,46 +1269,46 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
     const double *tzP_HY = s->tab[6]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
-    double *k_HX_0_qd = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
+    double *k_HX_0_q = w; w += NX * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
+    double *k_HX_0_qd = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *zc_qdd_tz_psi = w; w += s->Nx * P;
+    double *zc_qdd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qdd = w; w += P;
     double *c_k_HX_0_qd_qd = w; w += P;
-    double *k_HX_0_qdd = w; w += s->Nx * P;
-    double *xc_q_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_q = w; w += s->Ny * P;
-    double *xc_qdd_tx_psi = w; w += s->Ny * P;
+    double *k_HX_0_qdd = w; w += NX * P;
+    double *xc_q_tx_psi = w; w += NY * P;
+    double *k_HY_0_q = w; w += NY * P;
+    double *xc_qdd_tx_psi = w; w += NY * P;
     double *c_k_HY_0_q_qdd = w; w += P;
-    double *xc_qd_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_qd = w; w += s->Ny * P;
+    double *xc_qd_tx_psi = w; w += NY * P;
+    double *k_HY_0_qd = w; w += NY * P;
     double *c_k_HY_0_qd_qd = w; w += P;
-    double *k_HY_0_qdd = w; w += s->Ny * P;
-    double *qs_fw = w; w += s->nqx * s->nqz;
-    double *qs_tmp = w; w += (s->Nx * s->Nx * s->nqz > s->Ny * s->Ny * s->nqx ? s->Nx * s->Nx * s->nqz : s->Ny * s->Ny * s->nqx) + J;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qdd, zc_qdd_tz_psi);
-    q_field(s->Nx, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_keep(s->Nx, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qdd, xc_qdd_tx_psi);
-    q_field(s->Ny, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
-    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
+    double *k_HY_0_qdd = w; w += NY * P;
+    double *qs_fw = w; w += NQX * NQZ;
+    double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qdd, zc_qdd_tz_psi);
+    q_field(NX, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
+    q_keep(NX, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, qdd, xc_qdd_tx_psi);
+    q_field(NY, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
+    q_keep(NY, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
     memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
@@ -1285,61 +1317,61 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
     /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][mat] */
     mat_add(J, 1.0, tf12_mono_gemv_q, 0, Jq, J);
     /* foreshortening_coriolis: Omegadot*b*h*rho * psi_HX[m,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,qd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[n,m,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, -Omegadot*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: -Omegadot*b*h*rho * psi_HX[q,m,n] */
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[qd,m,n] */
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/(2*a) * HX_HX[m,n,q,q] */
     /* foreshortening_centrifugal: -Omega**2*b*h*rho/a * HX_HX[m,q,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_q, 1, qs_tmp);
+    q_kronz(NX, NY, NQZ, -pow(Omega, 2)*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 1, Jq, J);
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,q,qdd] */
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,n,qd,qd] */
     /* foreshortening_inertia_x: b*h*rho/a * HX_HX[m,q,n,qdd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_qdd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,q,qdd] */
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,n,qd,qd] */
     /* foreshortening_inertia_y: a*h*rho/b * HY_HY[m,q,n,qdd] */
-    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qdd, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq, J);
+    q_xx(NY, NQX, NQZ, tW, k_HY_0_q, k_HY_0_qdd, 0, qs_tmp);
+    q_kronx(NX, NY, NQX, a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq, J);
     /* foreshortening_coriolis: 2*Omega*b*h*rho * psi_HX[m,n,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    q_xz(NX, NQX, NQZ, tW, txP_psi, k_HX_0_q, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_coriolis: -2*Omega*b*h*rho * psi_HX[n,m,q] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, -2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, txP_psi, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, -2*Omega*b*h*rho, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_inertia_x: 2*b*h*rho/a * HX_HX[m,q,n,qd] */
-    q_xz(s->Nx, s->nqx, s->nqz, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 2*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
+    q_xz(NX, NQX, NQZ, tW, k_HX_0_q, k_HX_0_qd, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 2*b*h*rho/a, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jqd, J);
     /* foreshortening_inertia_y: 2*a*h*rho/b * HY_HY[m,q,n,qd] */
-    q_xx(s->Ny, s->nqx, s->nqz, tW, k_HY_0_q, k_HY_0_qd, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, 2*a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jqd, J);
+    q_xx(NY, NQX, NQZ, tW, k_HY_0_q, k_HY_0_qd, 0, qs_tmp);
+    q_kronx(NX, NY, NQX, 2*a*h*rho/b, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jqd, J);
     /* pairings collected per vector field / kernel */
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((-Omegadot*b*h*rho) * f_q_txP_psi_tz_psi[p] + (-2*Omega*b*h*rho) * f_qd_txP_psi_tz_psi[p] + (-1.0/2.0*pow(Omega, 2)*b*h*rho/a) * c_k_HX_0_q_q[p] + (b*h*rho/a) * c_k_HX_0_q_qdd[p] + (b*h*rho/a) * c_k_HX_0_qd_qd[p]);
-    q_kz(s->Nx, s->nqx, s->nqz, qs_fw, txP_HX, 0, qs_tmp);
-    q_kronz(s->Nx, s->Ny, s->nqz, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
+    q_kz(NX, NQX, NQZ, qs_fw, txP_HX, 0, qs_tmp);
+    q_kronz(NX, NY, NQZ, 1.0, qs_tmp, tz_psi, tz_psi, NULL, 0, 0, Jq, J);
     for (int p = 0; p < P; ++p) qs_fw[p] = tW[p] * ((a*h*rho/b) * c_k_HY_0_q_qdd[p] + (a*h*rho/b) * c_k_HY_0_qd_qd[p]);
-    q_kx(s->Ny, s->nqx, s->nqz, qs_fw, tzP_HY, 0, qs_tmp);
-    q_kronx(s->Nx, s->Ny, s->nqx, 1.0, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq, J);
+    q_kx(NY, NQX, NQZ, qs_fw, tzP_HY, 0, qs_tmp);
+    q_kronx(NX, NY, NQX, 1.0, qs_tmp, tx_psi, tx_psi, NULL, 0, 0, Jq, J);
 
 }
 #endif
 
 static double quadrature_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf14_mono_bil_qd_qd = s->tab[14]; (void)tf14_mono_bil_qd_qd;
@@ -1350,28 +1382,28 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_HY = s->tab[6]; (void)tzP_HY;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += NX * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    double *xc_q_tx_psi = w; w += s->Ny * P;
-    double *k_HY_0_q = w; w += s->Ny * P;
-    double *xc_qd_tx_psi = w; w += s->Ny * P;
+    double *xc_q_tx_psi = w; w += NY * P;
+    double *k_HY_0_q = w; w += NY * P;
+    double *xc_qd_tx_psi = w; w += NY * P;
     double *c_k_HY_0_q_qd = w; w += P;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, q, xc_q_tx_psi);
-    q_keep(s->Ny, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
-    q_xc(s->Nx, s->Ny, s->nqx, s->nqz, tx_psi, qd, xc_qd_tx_psi);
-    q_field(s->Ny, P, xc_qd_tx_psi, k_HY_0_q, c_k_HY_0_q_qd);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
+    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
+    q_field(NY, P, xc_qd_tx_psi, k_HY_0_q, c_k_HY_0_q_qd);
 
     double E = 0.0;
     /* fused: 1 * [(a*b*h*rho/2) psi_psi][qd,qd] */
@@ -1400,12 +1432,12 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
 
 static double quadrature_strain_energy(const plate_model *s, const double *q)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tf16_mono_bil_q_q = s->tab[16]; (void)tf16_mono_bil_q_q;
 
@@ -1418,12 +1450,12 @@ static double quadrature_strain_energy(const plate_model *s, const double *q)
 
 static double quadrature_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
-    const int J = s->J;
+    const int J = NJ;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
-    const int P = s->nqx * s->nqz;
+    const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
@@ -1431,20 +1463,20 @@ static double quadrature_hub_momentum(const plate_model *s, const double *q, con
     const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
-    double *zc_q_tz_psi = w; w += s->Nx * P;
+    double *zc_q_tz_psi = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
-    double *k_HX_0_q = w; w += s->Nx * P;
-    double *zc_qd_tz_psi = w; w += s->Nx * P;
+    double *k_HX_0_q = w; w += NX * P;
+    double *zc_qd_tz_psi = w; w += NX * P;
     double *c_k_HX_0_q_qd = w; w += P;
     double *f_qd_txP_psi_tz_psi = w; w += P;
     double *c_k_HX_0_q_q = w; w += P;
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, q, zc_q_tz_psi);
-    q_field(s->Nx, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(s->Nx, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
-    q_zc(s->Nx, s->Ny, s->nqx, s->nqz, tz_psi, qd, zc_qd_tz_psi);
-    q_field(s->Nx, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
-    q_field(s->Nx, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_field(s->Nx, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
+    q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
+    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
+    q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
+    q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
+    q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
 
     double E = 0.0;
     /* fused: 1 * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][qd] */
@@ -1464,11 +1496,18 @@ static double quadrature_hub_momentum(const plate_model *s, const double *q, con
 
     return E;
 }
+#endif
 
 /* ---------------------------------------------------------------------------
  * public entry points: the scheme the model was built with
  */
+#if defined(WITHOUT_LEGENDRE)
+#define SCHEME(fn) quadrature_##fn
+#elif defined(WITHOUT_QUADRATURE)
+#define SCHEME(fn) legendre_##fn
+#else
 #define SCHEME(fn) (s->scheme == 1 ? quadrature_##fn : legendre_##fn)
+#endif
 
 #ifndef WITHOUT_FREE_HUB
 /* Free hub: M ((J+1) x (J+1), row-major, hub first) and Q (J+1). */

@@ -143,8 +143,10 @@ def _compiler_available() -> bool:
     return shutil.which(os.environ.get("CC", cc).split()[0]) is not None
 
 
-def build(structure: str, effects: tuple[str, ...], motion: str):
-    """Compiled module (with ``.ffi`` and ``.lib``) for one kernel variant."""
+def build(structure: str, effects: tuple[str, ...], motion: str, sizes: tuple[int, ...] | None = None):
+    """Compiled module (with ``.ffi`` and ``.lib``) for one kernel variant;
+    with ``sizes = (Nx, Ny, nqx, nqz)`` the quadrature scheme alone, compiled
+    for that mode count and grid (the generic module reads them at run time)."""
     if motion not in MOTIONS:
         raise ValueError(f"motion must be one of {MOTIONS}, not {motion!r}")
     prefix, files = _variant_sources(structure, tuple(effects))
@@ -158,6 +160,9 @@ def build(structure: str, effects: tuple[str, ...], motion: str):
                       _cdef_of_header(files["work.h"]),
                       "void system_bind(system_ctx *c);", "void work_bind(work_ctx *w);"])
     defines = ["-DWITHOUT_PRESCRIBED" if motion == "free" else "-DWITHOUT_FREE_HUB"]
+    if sizes:
+        defines += [f"-DROTPLATE_{k}={int(v)}" for k, v in zip(("NX", "NY", "NQX", "NQZ"), sizes)]
+        defines.append("-DWITHOUT_LEGENDRE")
     glue = _glue(structure, prefix, motion)
     modname = f"{MODULE_PREFIX}{prefix}_{motion}_{_digest(cdef, glue, defines, files)}"
     return _load_or_build(modname, files, cdef, glue, defines)

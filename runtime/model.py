@@ -83,7 +83,8 @@ class Model:
     """Generated kernels of one variant with their coefficient arrays filled in."""
 
     def __init__(self, body, hub: Hub, Nx: int, Ny: int, effects, motion: str, tip=None, damping=None,
-                 extended: bool | None = None, scheme: str | None = None, solver: str | None = None):
+                 extended: bool | None = None, scheme: str | None = None, solver: str | None = None,
+                 specialize: bool | None = None):
         from . import extensions as X
         structure = X.structure_of(body, hub, tip, damping, extended)
         if motion not in MOTIONS:
@@ -94,12 +95,19 @@ class Model:
         self.tip, self.damping, self.structure = tip, damping, structure
         self.variant = Variant(structure, self.effects, motion)
         self.motion = motion
-        self.module = _build.build(structure, self.effects, motion)
-        self.ffi, self.lib = self.module.ffi, self.module.lib
         from derive import codegen
         self.tensors = tuple(codegen.tensors_used(data, self.effects))
         meta = _build.variant_metadata(structure, self.effects)
         self.scheme = _schemes.choose(data, meta, Nx, Ny, motion, scheme)
+        grid = _schemes.grid(data, meta, Nx, Ny)
+        self.specialized = self.scheme == "quadrature" and _schemes.specialize(specialize)
+        sizes = (Nx, Ny) + grid if self.specialized else None
+        self.module = _build.build(structure, self.effects, motion, sizes)
+        self.ffi, self.lib = self.module.ffi, self.module.lib
+        if sizes:
+            sz = self.ffi.new("int[4]")
+            if not getattr(self.lib, f"{self.variant.prefix}_compiled_sizes")(sz) or tuple(sz) != sizes:
+                raise RuntimeError(f"kernel module compiled for sizes {tuple(sz)}, not {sizes}")
         self._keep = []
         s = self.ffi.new(f"{structure}_model *")
         s.J, s.Nx, s.Ny = self.J, Nx, Ny
@@ -117,7 +125,7 @@ class Model:
                 elif name in fields:          # arrays the variant's code reads; others stay NULL
                     setattr(s, name, self._ptr(arr))
         else:
-            s.nqx, s.nqz = _schemes.grid(data, meta, Nx, Ny)
+            s.nqx, s.nqz = grid
             self._tables = _schemes.tables(data, meta, Nx, Ny, values, s.nqx, s.nqz)
             tab = self.ffi.new("const double *[]", max(1, len(self._tables)))
             for k, arr in enumerate(self._tables):
@@ -254,7 +262,8 @@ def damping_matrix(structure: str, effects, values: dict, Nx: int, Ny: int) -> n
 
 def build_model(body, hub: Hub, Nx: int, Ny: int, order: str = "hoc", motion: str = "free",
                 effects=None, tip=None, damping=None, extended: bool | None = None,
-                scheme: str | None = None, solver: str | None = None) -> Model:
+                scheme: str | None = None, solver: str | None = None,
+                specialize: bool | None = None) -> Model:
     """Kernels of a model order (or an explicit effect set) for one body
     (a :class:`Plate`, or a :class:`Beam` with ``Ny = 1``); with a setting angle
     (``hub.setting_angle``), a ``tip`` or ``damping`` (runtime.scene_sections),
@@ -264,11 +273,13 @@ def build_model(body, hub: Hub, Nx: int, Ny: int, order: str = "hoc", motion: st
     contraction scheme; by default the one with fewer operations is used.
     ``solver="cholesky"`` factors the whole mass matrix at every right-hand
     side even where its modal block is constant (default: that block is
-    factored once, ``"block"``)."""
+    factored once, ``"block"``).  ``specialize`` compiles the quadrature
+    scheme for this mode count (default: yes, ``ROTPLATE_SPECIALIZE=0`` says
+    no; the size-generic module is shared by every mode count)."""
     if body.structure == "beam" and Ny != 1:
         raise ValueError("a beam has one mode family: use Ny = 1")
     if effects is None:
         from .extensions import resolve
         effects = resolve(order, body, hub, tip, damping, extended=extended).effects
     return Model(body, hub, Nx, Ny, tuple(effects), motion, tip=tip, damping=damping, extended=extended,
-                 scheme=scheme, solver=solver)
+                 scheme=scheme, solver=solver, specialize=specialize)

@@ -143,3 +143,11 @@ def choose(data: dict, meta: dict, nx: int, ny: int, motion: str, scheme: str | 
     fn = "free_mass_forces" if motion == "free" else "prescribed_mass_forces"
     ops = operation_counts(data, meta, nx, ny)
     return min(SCHEMES, key=lambda s: (ops[s][fn], SCHEMES.index(s)))
+
+
+def specialize(flag: bool | None = None) -> bool:
+    """Whether to compile the quadrature kernels for the model's mode count:
+    ``flag`` if given, else ``$ROTPLATE_SPECIALIZE`` (``0`` = no), else yes."""
+    if flag is not None:
+        return bool(flag)
+    return os.environ.get("ROTPLATE_SPECIALIZE", "1") not in ("0", "no", "false", "")
