@@ -385,12 +385,18 @@ class ModalProblem(StandardPencil):
         return np.kron(self.Tx, self.Ty)
 
     def theta(self, Y: np.ndarray) -> np.ndarray:
-        """Basis coefficients ``theta = T y`` (columns), M-normalized: ``theta^T Mbar theta = 1``."""
+        """Basis coefficients ``theta = T y``, M-normalized: ``theta^T Mbar theta = 1``.
+        ``Y`` is one vector (J,), vectors as columns (J, n), or a stack of those
+        (..., J, n), e.g. a whole sweep (spins, J, n): the coordinate axis is the
+        last (one vector) or the second last."""
         Y = np.asarray(Y, dtype=float)
-        shape = Y.shape
-        Yr = Y.reshape(self.Nx, self.Ny, -1)
-        out = np.einsum("ra,sb,abk->rsk", self.Tx, self.Ty, Yr)
-        return out.reshape(shape)
+        if Y.ndim == 1:
+            return np.einsum("ra,sb,ab->rs", self.Tx, self.Ty, Y.reshape(self.Nx, self.Ny)).ravel()
+        if Y.shape[-2] != self.J:
+            raise ValueError(f"expected {self.J} coordinates on axis -2, got shape {Y.shape}")
+        Yr = Y.reshape(Y.shape[:-2] + (self.Nx, self.Ny, Y.shape[-1]))
+        out = np.einsum("ra,sb,...abk->...rsk", self.Tx, self.Ty, Yr)
+        return out.reshape(Y.shape)
 
     def __repr__(self) -> str:
         return (f"ModalProblem(Nx={self.Nx}, Ny={self.Ny}, sigma={self.sigma}, delta={self.delta}, "

@@ -331,3 +331,21 @@ def test_standard_pencil_without_symmetry():
     s = p.solve(1.0)
     np.testing.assert_allclose(s.lam, np.linalg.eigvalsh([[3.0, 1.0], [1.0, 3.0]]), rtol=1e-14)
     assert isinstance(modal_problem(3, 3), ModalProblem)
+
+
+def test_sweep_shapes_are_the_per_spin_shapes():
+    """ModalResult.shapes() maps every spin's eigenvectors with the problem's T
+    (a (spins, J, n) stack is not reshaped across spins): equal to the shapes
+    solved at each spin alone, M-normalized."""
+    p = modal_problem(4, 5, 1.0, 2.0, 0.3)
+    g = np.linspace(0.0, 6.0, 13)
+    r = modal_sweep(p, g, 6, track="sorted", detect=False)
+    S = r.shapes()
+    assert S.shape == (13, 20, 6)
+    M = dimensionless_model(4, 5, 1.0, 2.0, 0.3).M
+    for i, gi in enumerate(g):
+        per_spin = p.theta(p.solve(gi, 6).Y)
+        np.testing.assert_allclose(S[i], per_spin, atol=1e-12 * np.abs(per_spin).max())
+        np.testing.assert_allclose(S[i].T @ M @ S[i], np.eye(6), atol=1e-9)
+    one = p.theta(p.solve(2.0, 3).Y[:, 1])
+    assert one.shape == (20,)

@@ -19,7 +19,11 @@
  * dominates at 15 x 15 and 20 x 20; the eigenvector rotations act on
  * contiguous rows.
  *
- * Shapes (row-major): A (G, m, m); lam (G, k); V (G, m, k); flags (G,):
+ * With V == NULL only the eigenvalues are computed (the Householder
+ * reduction without Q, QL without rotations: the same eigenvalues, bit for
+ * bit, at about 60 % of the cost).
+ *
+ * Shapes (row-major): A (G, m, m); lam (G, k); V (G, m, k) or NULL; flags (G,):
  * 1 where A[g] is not positive definite, 2 where QL did not converge (lam
  * and V of those spins are left for the caller's fallback).
  * Returns 0, or -1 when out of memory.
@@ -201,13 +205,108 @@ int eigen_symmetric(int m, double *Z, double *d)
     return rc;
 }
 
+/* Householder reduction to tridiagonal form WITHOUT accumulating Q: d, e as
+ * householder_tridiagonal; the reflectors stay in Z (row i: u_i over 0..i-1,
+ * column i: u_i / h_i) and h[i] (0: no reflection), for apply_q. */
+static void householder_reflectors(int m, double *Z, double *d, double *e, double *h_out)
+{
+    for (int i = m - 1; i > 0; --i) {
+        const int l = i - 1;
+        double h = 0.0;
+        double *zi = Z + i * m;
+        if (l > 0) {
+            double scale = 0.0;
+            for (int k = 0; k <= l; ++k) scale += fabs(zi[k]);
+            if (scale == 0.0) {
+                e[i] = zi[l];
+            } else {
+                for (int k = 0; k <= l; ++k) {
+                    zi[k] /= scale;
+                    h += zi[k] * zi[k];
+                }
+                double f = zi[l];
+                double g = f >= 0.0 ? -sqrt(h) : sqrt(h);
+                e[i] = scale * g;
+                h -= f * g;
+                zi[l] = f - g;
+                f = 0.0;
+                for (int j = 0; j <= l; ++j) {
+                    Z[j * m + i] = zi[j] / h;
+                    g = 0.0;
+                    for (int k = 0; k <= j; ++k) g += Z[j * m + k] * zi[k];
+                    for (int k = j + 1; k <= l; ++k) g += Z[k * m + j] * zi[k];
+                    e[j] = g / h;
+                    f += e[j] * zi[j];
+                }
+                const double hh = f / (h + h);
+                for (int j = 0; j <= l; ++j) {
+                    f = zi[j];
+                    e[j] = g = e[j] - hh * f;
+                    for (int k = 0; k <= j; ++k) Z[j * m + k] -= f * e[k] + g * zi[k];
+                }
+            }
+        } else {
+            e[i] = zi[l];
+        }
+        h_out[i] = h;
+    }
+    h_out[0] = 0.0;
+    for (int i = 0; i < m; ++i) d[i] = Z[i * m + i];
+    e[0] = 0.0;
+}
+
+/* Eigenvalues of the tridiagonal (d, e[1..m-1]) by implicit QL, no vectors
+ * (the same iteration as implicit_ql: the same eigenvalues, bit for bit). */
+static int ql_values(int m, double *d, double *e)
+{
+    for (int i = 1; i < m; ++i) e[i - 1] = e[i];
+    e[m - 1] = 0.0;
+    for (int l = 0; l < m; ++l) {
+        int iter = 0, mm;
+        do {
+            for (mm = l; mm < m - 1; ++mm) {
+                const double dd = fabs(d[mm]) + fabs(d[mm + 1]);
+                if (fabs(e[mm]) + dd == dd) break;
+            }
+            if (mm == l) break;
+            if (iter++ == QL_MAX_ITER) return 1;
+            double g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+            double r = hypot(g, 1.0);
+            g = d[mm] - d[l] + e[l] / (g + copysign(r, g));
+            double s = 1.0, c = 1.0, p = 0.0;
+            int i;
+            for (i = mm - 1; i >= l; --i) {
+                double f = s * e[i], b = c * e[i];
+                e[i + 1] = r = hypot(f, g);
+                if (r == 0.0) {
+                    d[i + 1] -= p;
+                    e[mm] = 0.0;
+                    break;
+                }
+                s = f / r;
+                c = g / r;
+                g = d[i + 1] - p;
+                r = (d[i] - g) * s + 2.0 * c * b;
+                p = s * r;
+                d[i + 1] = g + p;
+                g = c * r - b;
+            }
+            if (r == 0.0 && i >= l) continue;
+            d[l] -= p;
+            e[l] = g;
+            e[mm] = 0.0;
+        } while (1);
+    }
+    return 0;
+}
+
 int eigen_lowest_pairs(int G, int m, int k, const double *A, double *lam, double *V, int *flags)
 {
     double *S = malloc(sizeof(double) * m * m), *X = malloc(sizeof(double) * m * m);
-    double *d = malloc(sizeof(double) * m), *e = malloc(sizeof(double) * m);
+    double *d = malloc(sizeof(double) * m), *e = malloc(sizeof(double) * m), *hh = malloc(sizeof(double) * m);
     int *order = malloc(sizeof(int) * m);
     int status = 0;
-    if (!S || !X || !d || !e || !order) {
+    if (!S || !X || !d || !e || !hh || !order) {
         status = -1;
         goto done;
     }
@@ -218,7 +317,14 @@ int eigen_lowest_pairs(int G, int m, int k, const double *A, double *lam, double
         if (flags[g]) continue;
         lower_inverse(m, S, X);
         gram_lower(m, X, S);                    /* S = A^-1 */
-        if (eigen_in_place(m, S, d, e)) {
+        int bad;
+        if (V) {
+            bad = eigen_in_place(m, S, d, e);
+        } else {                                /* eigenvalues only: no Q, no rotations */
+            householder_reflectors(m, S, d, e, hh);
+            bad = ql_values(m, d, e);
+        }
+        if (bad) {
             flags[g] = 2;
             continue;
         }
@@ -230,14 +336,16 @@ int eigen_lowest_pairs(int G, int m, int k, const double *A, double *lam, double
             }
             order[j] = i;
         }
-        double *lg = lam + (size_t)g * k, *Vg = V + (size_t)g * m * k;
+        double *lg = lam + (size_t)g * k;
+        for (int j = 0; j < k; ++j) lg[j] = 1.0 / d[order[j]];
+        if (!V) continue;
+        double *Vg = V + (size_t)g * m * k;
         for (int j = 0; j < k; ++j) {
             const double *row = S + order[j] * m;
-            lg[j] = 1.0 / d[order[j]];
             for (int i = 0; i < m; ++i) Vg[i * k + j] = row[i];
         }
     }
 done:
-    free(S); free(X); free(d); free(e); free(order);
+    free(S); free(X); free(d); free(e); free(hh); free(order);
     return status;
 }
