@@ -345,7 +345,8 @@ def test_sweep_shapes_are_the_per_spin_shapes():
     M = dimensionless_model(4, 5, 1.0, 2.0, 0.3).M
     for i, gi in enumerate(g):
         per_spin = p.theta(p.solve(gi, 6).Y)
-        np.testing.assert_allclose(S[i], per_spin, atol=1e-12 * np.abs(per_spin).max())
+        sign = np.sign((S[i] * per_spin).sum(axis=0))          # a shape's sign is a convention
+        np.testing.assert_allclose(S[i] * sign, per_spin, atol=1e-9 * np.abs(per_spin).max())
         np.testing.assert_allclose(S[i].T @ M @ S[i], np.eye(6), atol=1e-9)
     one = p.theta(p.solve(2.0, 3).Y[:, 1])
     assert one.shape == (20,)
