@@ -12,7 +12,7 @@ build:           ## compile every standard kernel variant into the cache
 test:            ## the test suite (what CI runs, inside the project venv: sh tools/test.sh)
 	$(PY) -m pytest -q
 
-bench:           ## benchmarks; results go to docs/benchmarks.md
+bench:           ## benchmarks (PyDy baseline: pip install -e .[bench]) -> benchmarks/results.json, docs/benchmarks.md
 	$(PY) benchmarks/run.py
 
 paper:           ## the paper's tables and figures beside its values: out/paper/report.md, copied to docs/paper.md

@@ -1,25 +1,27 @@
-"""Issue 4: a 1601-point gamma sweep (Fig. 6 case: square plate, delta = 2, 5 x 7
-modes, eight frequencies with shapes), runtime.modal (C eigensolver of
-runtime/csrc/eigen.c, spins split over the usable cores, and on one thread)
-versus a straightforward loop of scipy.linalg.eigh that rebuilds the matrices
-at each point; plus the accuracy of both at high mode counts.  Prints markdown.
+"""Modal sweep: 1601 spins gamma in [0, 16] (Fig. 6 case: square plate,
+delta = 2, 5 x 7 modes), the 8 lowest frequencies; CPU time of the whole
+process (every thread counts), contenders interleaved, 3 rounds, medians.
 
-    python benchmarks/bench_modal.py
+Baselines: ``scipy.linalg.eigh(K(gamma), M, subset_by_index=[0, 7])`` per
+spin with the matrices built once (``K(gamma) = K0 + gamma^2 K2``), with
+the 8 eigenvectors and eigenvalues only; and the loop that rebuilds the
+matrices at every spin (for reference).  Ours: ``ModalProblem.solve_many``
+(the same 8 eigenpairs), ``ModalProblem.eigenvalues`` (values only), and
+the full ``modal_sweep`` (adaptive refinement + MAC tracking, and with veering
+events).  Then the accuracy of the lowest eight omega^2 against 32-digit
+mpmath at higher mode counts.
 """
 from __future__ import annotations
 
-import contextlib
-import os
 from fractions import Fraction
 
 import numpy as np
 import scipy.linalg as sla
-from common import machine, median_time, table
+from common import interleaved, process_time, table
 
 import runtime  # noqa: F401  (pins BLAS threads to 1)
 from runtime.linear import dimensionless_model
-from runtime.modal import (modal_problem, modal_sweep, naive_eigenvalues,
-                           reference_eigenvalues)
+from runtime.modal import modal_problem, modal_sweep, naive_eigenvalues, reference_eigenvalues
 from runtime.threads import worker_threads
 
 NX, NY, SIGMA, DELTA, MU = 5, 7, 1.0, 2.0, 0.3
@@ -27,107 +29,87 @@ GAMMA = np.linspace(0.0, 16.0, 1601)
 N = 8
 
 
-@contextlib.contextmanager
-def one_worker():
-    """Run the block with the modal solver on one thread."""
-    old = os.environ.get("ROTPLATE_WORKERS")
-    os.environ["ROTPLATE_WORKERS"] = "1"
-    try:
-        yield
-    finally:
-        if old is None:
-            del os.environ["ROTPLATE_WORKERS"]
-        else:
-            os.environ["ROTPLATE_WORKERS"] = old
-
-
-def naive_loop():
-    """For each spin: rebuild the linearized model, generalized eigh, keep 8 pairs."""
-    w_out, v_out = [], []
-    for g in GAMMA:
-        lm = dimensionless_model(NX, NY, SIGMA, DELTA, MU)
-        w, v = sla.eigh(lm.K0 + g * g * lm.K2, lm.M, subset_by_index=[0, N - 1])
-        w_out.append(np.sqrt(w))
-        v_out.append(v)
-    return np.array(w_out), np.array(v_out)
-
-
-def prebuilt_loop():
-    """The same loop with the matrices built once (only K(gamma) formed per point)."""
-    lm = dimensionless_model(NX, NY, SIGMA, DELTA, MU)
+def _eigh_loop(lm, vectors: bool):
     w_out = []
     for g in GAMMA:
-        w, v = sla.eigh(lm.K0 + g * g * lm.K2, lm.M, subset_by_index=[0, N - 1])
-        w_out.append(np.sqrt(w))
-    return np.array(w_out)
+        r = sla.eigh(lm.K0 + g * g * lm.K2, lm.M, subset_by_index=[0, N - 1], eigvals_only=not vectors)
+        w_out.append(r[0] if vectors else r)
+    return np.sqrt(np.array(w_out))
 
 
-def eigh_floor(problem):
-    """What LAPACK alone costs at this size: one batched np.linalg.eigh of each
-    parity block (20 x 20 and 15 x 15) at every spin, nothing else (the
-    floor of any one-thread solver that calls LAPACK at every spin)."""
-    g2 = (GAMMA * GAMMA)[:, None, None]
-    for A0, A2 in zip(problem._block0, problem._block2):
-        np.linalg.eigh(A0[None] + g2 * A2[None])
+def _rebuilt_loop():
+    w_out = []
+    for g in GAMMA:
+        lm = dimensionless_model(NX, NY, SIGMA, DELTA, MU)
+        w = sla.eigh(lm.K0 + g * g * lm.K2, lm.M, subset_by_index=[0, N - 1])[0]
+        w_out.append(w)
+    return np.sqrt(np.array(w_out))
 
 
-def main() -> None:
-    problem = modal_problem(NX, NY, SIGMA, DELTA, MU)        # built (and cached) once
-    ours_sweep = lambda: modal_sweep(problem, GAMMA, N, detect=False)  # noqa: E731
-    ours_full = lambda: modal_sweep(problem, GAMMA, N)                  # noqa: E731
-    ours_sweep()
-    t_naive = median_time(naive_loop, repeat=3)
-    t_pre = median_time(prebuilt_loop, repeat=3)
-    t_ours = median_time(ours_sweep, repeat=5)
-    with one_worker():
-        t_ours1 = median_time(ours_sweep, repeat=5)
-    t_full = median_time(ours_full, repeat=3)
-    t_floor = median_time(lambda: eigh_floor(problem), repeat=5)
-    t_build = median_time(lambda: type(problem)(NX, NY, SIGMA, DELTA, MU), repeat=3)
-    r = ours_full()
-    w_naive, _ = naive_loop()
-    agree = np.abs(r.omega_sorted / w_naive - 1).max()
-
-    print("## Modal sweep benchmark (issue 4)\n")
-    print(f"Machine: {machine()}\n")
-    print(f"Sweep: {GAMMA.size} spins gamma in [0, 16], {NX} x {NY} modes, sigma = {SIGMA}, "
-          f"delta = {DELTA}, mu = {MU}, {N} frequencies with shapes.\n")
-    rows = [
-        ["scipy.linalg.eigh loop, matrices rebuilt per point (baseline)", f"{t_naive:.3f}", "1.0x"],
-        ["scipy.linalg.eigh loop, matrices built once", f"{t_pre:.3f}", f"{t_naive / t_pre:.1f}x"],
-        [f"runtime.modal sweep: solve + refine + MAC tracking ({worker_threads()} threads)", f"{t_ours:.3f}",
-         f"{t_naive / t_ours:.1f}x"],
-        ["the same on one thread (ROTPLATE_WORKERS=1)", f"{t_ours1:.3f}", f"{t_naive / t_ours1:.1f}x"],
-        ["runtime.modal sweep + veering events and chains", f"{t_full:.3f}",
-         f"{t_naive / t_full:.1f}x"],
-        ["(LAPACK floor, one thread) batched np.linalg.eigh of the two parity blocks alone", f"{t_floor:.3f}",
-         f"{t_naive / t_floor:.1f}x"],
-        ["(one-off) exact build of the standard form (integrals cached)", f"{t_build:.3f}", ""],
-    ]
-    print(table(["method", "time [s]", "speed-up"], rows))
-    print(f"\nPer spin: baseline {1e6 * t_naive / GAMMA.size:.0f} us, ours {1e6 * t_ours / GAMMA.size:.0f} us, "
-          f"(one thread {1e6 * t_ours1 / GAMMA.size:.0f} us); NumPy's batched eigh of the blocks alone: "
-          f"{1e6 * t_floor / GAMMA.size:.0f} us.")
-    print(f"\nLargest relative difference of the 8 x {GAMMA.size} frequencies, ours vs "
-          f"baseline: {agree:.1e}; refined grid {r.refined.gamma.size} points; "
-          f"{len(r.events)} events.\n")
-
-    print("### Accuracy of the lowest eight omega^2 (relative error vs 32-digit mpmath)\n")
+def run() -> dict:
+    problem = modal_problem(NX, NY, SIGMA, DELTA, MU)
+    lm = dimensionless_model(NX, NY, SIGMA, DELTA, MU)
+    problem.solve_many(GAMMA, N)                                  # warm up (C build)
+    contenders = {
+        "eigh_vectors": lambda: process_time(lambda: _eigh_loop(lm, True)),
+        "eigh_values": lambda: process_time(lambda: _eigh_loop(lm, False)),
+        "eigh_rebuilt": lambda: process_time(_rebuilt_loop),
+        "ours_pairs": lambda: process_time(lambda: problem.solve_many(GAMMA, N)),
+        "ours_values": lambda: process_time(lambda: problem.eigenvalues(GAMMA, N)),
+        "ours_sweep": lambda: process_time(lambda: modal_sweep(problem, GAMMA, N, detect=False)),
+        "ours_sweep_events": lambda: process_time(lambda: modal_sweep(problem, GAMMA, N)),
+    }
+    times = interleaved(contenders, rounds=3)
+    w_ref = _eigh_loop(lm, True)
+    lam, _, _ = problem.solve_many(GAMMA, N)
+    w_vals = np.sqrt(problem.eigenvalues(GAMMA, N))
+    r = modal_sweep(problem, GAMMA, N)
     acc = []
     for nx, ny in ((5, 7), (10, 10), (12, 12)):
         p = modal_problem(nx, ny, SIGMA, DELTA, MU)
         for g in (0.0, 16.0):
             ref = reference_eigenvalues(p, Fraction(g), N)
-            ours = p.solve(g, N).lam
-            naive = naive_eigenvalues(nx, ny, SIGMA, DELTA, MU, g, N)
-            A = p.matrix(g)
-            plain = np.linalg.eigvalsh(A)[:N]
-            acc.append([f"{nx} x {ny}", f"{g:g}", f"{np.abs(naive / ref - 1).max():.1e}",
-                        f"{np.abs(plain / ref - 1).max():.1e}",
-                        f"{np.abs(ours / ref - 1).max():.1e}"])
-    print(table(["modes", "gamma", "naive eigh(K, M)", "exact T, plain eigh",
-                 "exact T + Cholesky-inverse (ours)"], acc))
+            acc.append({"modes": f"{nx} x {ny}", "gamma": g,
+                        "naive": float(np.abs(naive_eigenvalues(nx, ny, SIGMA, DELTA, MU, g, N) / ref - 1).max()),
+                        "plain": float(np.abs(np.linalg.eigvalsh(p.matrix(g))[:N] / ref - 1).max()),
+                        "ours": float(np.abs(p.solve(g, N).lam / ref - 1).max())})
+    return {"spins": int(GAMMA.size), "modes": [NX, NY], "n": N, "threads": worker_threads(), "times": times,
+            "agree_pairs": float(np.abs(np.sqrt(lam) / w_ref - 1).max()),
+            "agree_values": float(np.abs(w_vals / w_ref - 1).max()),
+            "agree_sweep": float(np.abs(r.omega_sorted / w_ref - 1).max()),
+            "refined": int(r.refined.gamma.size), "events": len(r.events), "accuracy": acc}
+
+
+def markdown(res: dict) -> str:
+    t = {k: v["median"] for k, v in res["times"].items()}
+    base_v, base_w = t["eigh_vectors"], t["eigh_values"]
+    rows = [
+        ["`eigh(K(gamma), M)` loop, matrices built once, 8 eigenpairs (baseline)", f"{base_v:.3f}", "1.0x", ""],
+        ["`eigh(K(gamma), M)` loop, matrices built once, 8 eigenvalues only (baseline)", f"{base_w:.3f}", "", "1.0x"],
+        ["`eigh` loop rebuilding the matrices at every spin", f"{t['eigh_rebuilt']:.3f}",
+         f"{base_v / t['eigh_rebuilt']:.2f}x", ""],
+        ["ours: `solve_many`, the same 8 eigenpairs", f"{t['ours_pairs']:.3f}", f"**{base_v / t['ours_pairs']:.1f}x**", ""],
+        ["ours: `eigenvalues`, 8 eigenvalues only", f"{t['ours_values']:.3f}", "", f"**{base_w / t['ours_values']:.1f}x**"],
+        ["ours: `modal_sweep` (pairs + adaptive refinement + MAC tracking)", f"{t['ours_sweep']:.3f}",
+         f"**{base_v / t['ours_sweep']:.1f}x**", ""],
+        ["ours: `modal_sweep` + veering events and chains", f"{t['ours_sweep_events']:.3f}",
+         f"{base_v / t['ours_sweep_events']:.1f}x", ""],
+    ]
+    acc = [[a["modes"], f"{a['gamma']:g}", f"{a['naive']:.1e}", f"{a['plain']:.1e}", f"{a['ours']:.1e}"]
+           for a in res["accuracy"]]
+    return "\n".join([
+        "## Modal sweep", "",
+        f"{res['spins']} spins gamma in [0, 16], {res['modes'][0]} x {res['modes'][1]} modes, sigma = 1, "
+        f"delta = 2, mu = 0.3, the {res['n']} lowest frequencies. Process CPU time (all threads; ours uses "
+        f"{res['threads']}), median of 3 interleaved rounds.", "",
+        table(["method", "CPU [s]", "vs eigh, pairs", "vs eigh, values"], rows), "",
+        f"Largest relative difference of the {res['n']} x {res['spins']} frequencies from the eigh loop: "
+        f"pairs {res['agree_pairs']:.1e}, values only {res['agree_values']:.1e}, sweep {res['agree_sweep']:.1e}; "
+        f"refined grid {res['refined']} points; {res['events']} events.", "",
+        "### Accuracy of the lowest eight omega^2 (relative error vs 32-digit mpmath)", "",
+        table(["modes", "gamma", "naive eigh(K, M)", "exact T, plain eigh", "exact T + Cholesky-inverse (ours)"],
+              acc), ""])
 
 
 if __name__ == "__main__":
-    main()
+    print(markdown(run()))

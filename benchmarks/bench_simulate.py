@@ -1,81 +1,135 @@
-"""Issue 3: the torque60 hoc scene (3x4 modes, 6 s, rtol 1e-8): integration
-overhead of the C fast path, and end-to-end speed against solve_ivp with a
-NumPy right-hand side, measured in the same run."""
+"""End to end: the paper's torque pulse (``scenes/torque60_hoc.toml``, 3x4
+modes, hoc, 6 s) at rtol = 1e-10, atol = 1e-12, DOP853 everywhere, the same
+2001 output samples; CPU time of the calling thread.
+
+* ours: ``runtime.simulate`` (the C DOP853 and right-hand side);
+* ours under SciPy: our C right-hand side through SciPy's DOP853 stepper;
+* PyDy: PyDy's generated right-hand side (``benchmarks/pydy_model.py``)
+  under ``solve_ivp(method="DOP853", t_eval=...)``.  PyDy's function
+  returns one preallocated array on every call and ``solve_ivp`` keeps
+  references to earlier results (DOP853's dense output evaluates extra
+  stages), so the baseline returns a copy; the run without the copy is
+  reported too;
+* NumPy: ``benchmarks/numpy_fast.py`` under the same ``solve_ivp``.
+"""
 from __future__ import annotations
 
 import dataclasses
+import statistics
+import sys
 import time
 
 import numpy as np
 from common import ROOT, table
 
 import runtime
-from runtime.numpy_backend import NumpyModel
-from runtime.simulate import _model_for, _System, simulate
+from runtime.simulate import simulate
+
+RTOL, ATOL = 1e-10, 1e-12
 
 
-def _scene(t_end=None, method="dop853"):
+def _scene(method="dop853"):
     sc = runtime.load_scene(ROOT / "scenes" / "torque60_hoc.toml")
-    sc = dataclasses.replace(sc, integrator=dataclasses.replace(sc.integrator, method=method, rtol=1e-8))
-    if t_end:
-        sc = dataclasses.replace(sc, time=dataclasses.replace(sc.time, t_end=t_end))
-    return sc
+    return dataclasses.replace(sc, integrator=dataclasses.replace(sc.integrator, method=method, rtol=RTOL,
+                                                                  atol=ATOL))
 
 
-def _rhs_time(scene) -> float:
-    m = _model_for(scene)
-    s = _System(scene, m)
-    y = np.ascontiguousarray(s.initial_state() + 1e-3)
-    d = np.empty_like(y)
-    n = 20000
-    return m.lib.system_time_rhs(s.ctx, 0.5, m.ffi.cast("const double *", y.ctypes.data),
-                                 m.ffi.cast("double *", d.ctypes.data), n) / n
+def _ours(method="dop853"):
+    sc = _scene(method)
+    t0 = time.thread_time()
+    r = simulate(sc)
+    return {"cpu_s": time.thread_time() - t0, "nfev": int(r.nfev), "peak": float(r.peak_tip[0]),
+            "status": r.status}
 
 
-def _numpy_solve_ivp(scene):
-    """solve_ivp(DOP853) with the NumPy einsum right-hand side (torque pulse, free hub)."""
+def _solve_ivp(rhs_factory):
     from scipy.integrate import solve_ivp
-    nm = NumpyModel(scene.plate, scene.hub, scene.modes.Nx, scene.modes.Ny, order=scene.order)
-    J, T, tau0 = nm.J, scene.motion.T, scene.motion.tau0
+    sc = _scene()
+    J = sc.modes.Nx * sc.modes.Ny
+    tau0, T = sc.motion.tau0, sc.motion.T
+    f = rhs_factory(sc, lambda t: tau0 * np.sin(2 * np.pi * t / T) if t <= T else 0.0)
+    te = np.linspace(0.0, sc.time.t_end, sc.time.n_out)
+    t0 = time.thread_time()
+    sol = solve_ivp(f, (0.0, sc.time.t_end), np.zeros(2 * (J + 1)), method="DOP853", rtol=RTOL, atol=ATOL,
+                    t_eval=te)
+    cpu = time.thread_time() - t0
+    tip = runtime.tip_shape(sc.modes.Nx, sc.modes.Ny)
+    return {"cpu_s": cpu, "nfev": int(sol.nfev), "peak": float(np.abs(sol.y[1:J + 1].T @ tip).max()),
+            "status": "ok" if sol.success else sol.message}
+
+
+def _pydy_factory(copy: bool):
+    def make(sc, tau):
+        from pydy_model import build, constants
+        pm = build(sc.modes.Nx, sc.modes.Ny, "hoc")
+        p, r = constants(sc.plate, sc.hub), np.zeros(1)
+
+        def f(t, x):
+            r[0] = tau(t)
+            out = pm.rhs(x, t, r, p)
+            return out.copy() if copy else out
+        return f
+    return make
+
+
+def _numpy_factory(sc, tau):
+    from numpy_fast import FastNumpyModel
+    nm = FastNumpyModel(sc.plate, sc.hub, sc.modes.Nx, sc.modes.Ny, "hoc")
+    J = nm.J
 
     def f(t, y):
-        tau = tau0 * np.sin(2 * np.pi * t / T) if t <= T else 0.0
-        acc = nm.accelerations(y[1:J + 1], y[J + 2:], y[J + 1], tau)
-        return np.concatenate([y[J + 1:], acc])
-    t0 = time.perf_counter()
-    sol = solve_ivp(f, (0, scene.time.t_end), np.zeros(2 * (J + 1)), method="DOP853", rtol=1e-8, atol=1e-10,
-                    t_eval=np.linspace(0, scene.time.t_end, scene.time.n_out))
-    wall = time.perf_counter() - t0
-    return wall, sol.nfev, np.abs(sol.y[1:J + 1].T @ runtime.tip_shape(scene.modes.Nx, scene.modes.Ny)).max()
+        return np.concatenate([y[J + 1:], nm.accelerations(y[1:J + 1], y[J + 2:], y[J + 1], tau(t))])
+    return f
 
 
-def run() -> str:
-    scene = _scene()
-    simulate(scene)                                   # build + warm up
-    walls, res = [], None
+def run(pydy: bool = True) -> dict:
+    _ours()                                           # build + warm up
+    rounds = {"ours": [], "ours_scipy": [], "pydy": []}
     for _ in range(3):
-        res = simulate(scene)
-        walls.append(res.wall_time)
-    wall = float(np.median(walls))
-    t_rhs = _rhs_time(scene)
-    ratio = wall / (res.nfev * t_rhs)
-    rows = [["C DOP853 (fast path)", f"{wall:.2f}", res.nfev, f"{t_rhs * 1e6:.1f}", f"**{ratio:.2f}**",
-             f"{res.peak_tip[0]:.5f}", "1"]]
-    for method in ("scipy-dop853",):
-        r = simulate(_scene(method=method))
-        rows.append([f"solve_ivp DOP853 + C rhs via cffi", f"{r.wall_time:.2f}", r.nfev, "", "",
-                     f"{r.peak_tip[0]:.5f}", f"{r.wall_time / wall:.1f}"])
-    wn, nfev_n, peak_n = _numpy_solve_ivp(scene)
-    rows.append(["solve_ivp DOP853 + NumPy einsum rhs", f"{wn:.2f}", nfev_n, "", "", f"{peak_n:.5f}",
-                 f"**{wn / wall:.0f}**"])
+        rounds["ours"].append(_ours())
+        if pydy:
+            rounds["pydy"].append(_solve_ivp(_pydy_factory(True)))
+        print("simulate: round done", file=sys.stderr, flush=True)
+    rounds["ours_scipy"].append(_ours("scipy-dop853"))
+    rounds["numpy"] = [_solve_ivp(_numpy_factory)]
+    if pydy:
+        rounds["pydy_no_copy"] = [_solve_ivp(_pydy_factory(False))]
+    out = {"rtol": RTOL, "atol": ATOL, "scene": "scenes/torque60_hoc.toml", "runs": {}}
+    for name, rs in rounds.items():
+        if not rs:
+            continue
+        out["runs"][name] = {"cpu_s": statistics.median(r["cpu_s"] for r in rs), "nfev": rs[-1]["nfev"],
+                             "peak": rs[-1]["peak"], "status": rs[-1]["status"], "rounds": rs}
+    return out
+
+
+NAMES = {"ours": "ours: runtime.simulate (C DOP853 + C rhs)",
+         "ours_scipy": "our C rhs under SciPy's DOP853 stepper",
+         "pydy": "PyDy rhs under solve_ivp(DOP853), result copied",
+         "pydy_no_copy": "PyDy rhs under solve_ivp(DOP853), PyDy's returned array as is",
+         "numpy": "NumPy (pre-contracted, BLAS) rhs under solve_ivp(DOP853)"}
+
+
+def markdown(res: dict) -> str:
+    runs = res["runs"]
+    ref = runs["ours"]
+    rows = []
+    for name, r in runs.items():
+        rows.append([NAMES[name], f"{r['cpu_s']:.2f}", r["nfev"], f"{r['peak']:.12f}",
+                     f"{abs(r['peak'] - ref['peak']):.1e}", f"**{r['cpu_s'] / ref['cpu_s']:.1f}x**",
+                     len(r["rounds"])])
     return "\n".join([
-        "## Time-domain simulation (issue 3)", "",
-        "Scene `scenes/torque60_hoc.toml` (3x4 modes, `hoc`, 6 s, rtol = 1e-8, atol = 1e-10), "
-        "median of 3 runs for the fast path.  Overhead ratio = wall time / (RHS evaluations x time of one "
-        "C right-hand side, assembly + solve, measured in a C loop); target <= 2.", "",
-        table(["integration", "wall [s]", "RHS evals", "C rhs [us]", "overhead ratio", "peak tip [m]",
-               "slower than fast path"], rows), ""])
+        "## Time-domain simulation", "",
+        f"Scene `{res['scene']}` (3x4 modes, `hoc`, 6 s, 2001 output samples), rtol = {res['rtol']:g}, "
+        f"atol = {res['atol']:g}, DOP853 in every row; CPU time of the calling thread, median of the rounds. "
+        "Peak = largest |w(a, b/2)| over the output samples.", "",
+        table(["integration", "CPU [s]", "RHS evals", "peak tip [m]", "|peak - ours|", "slower than ours",
+               "rounds"], rows), "",
+        "PyDy's generated right-hand side returns the same preallocated array on every call; "
+        "`solve_ivp` keeps references to earlier results (DOP853's dense output evaluates extra stages), "
+        "so without a copy the steps are computed from overwritten derivatives (last PyDy row).", ""])
 
 
 if __name__ == "__main__":
-    print(run())
+    r = run()
+    print(markdown(r))

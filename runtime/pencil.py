@@ -296,6 +296,22 @@ class StandardPencil:
         Y = np.take(np.swapaxes(Yt, 1, 2), self._unblock, axis=1)
         return lam, (_fix_signs(Y) if fix_signs else Y), par
 
+    def eigenvalues(self, gammas, n: int) -> np.ndarray:
+        """The ``n`` lowest ``lam = omega^2`` at each spin (G, n), ascending, without
+        eigenvectors (the eigenvalues of :meth:`solve_many`, bit for bit)."""
+        g = np.atleast_1d(np.asarray(gammas, dtype=float))
+        n = min(int(n), self.J)
+        workers = min(worker_threads(), g.size // _MIN_CHUNK)
+
+        def chunk(c):
+            g2 = (c * c)[:, None, None]
+            lam = [lowest_eigenpairs(b0[None] + g2 * b2[None], min(n, b0.shape[0]), vectors=False)[0]
+                   for b0, b2 in zip(self._block0, self._block2)]
+            return np.sort(np.concatenate(lam, axis=1), axis=1, kind="stable")[:, :n]
+        if workers <= 1:
+            return chunk(g)
+        return np.concatenate(list(_pool(workers).map(chunk, np.array_split(g, workers))))
+
     def solve(self, gamma: float, n: int | None = None) -> Spectrum:
         """The ``n`` lowest eigenpairs at one spin (all when ``n`` is None)."""
         lam, Y, par = self.solve_many([float(gamma)], self.J if n is None else n)
@@ -416,28 +432,36 @@ def _lower_triangular_inverse(L: np.ndarray) -> np.ndarray:
     return X
 
 
-def lowest_eigenpairs(A: np.ndarray, k: int):
+def lowest_eigenpairs(A: np.ndarray, k: int, vectors: bool = True):
     """:func:`lowest_eigenpairs_numpy`, computed in one C loop over the stack
     (``runtime/csrc/eigen.c``: the same Cholesky-inverse algorithm with a dense
     symmetric eigensolver written for these sizes; 1.4-1.5x faster than
     NumPy's batched LAPACK at 15 x 15 and 20 x 20, where LAPACK's per-call
-    overhead dominates; docs/modal.md section 8).  Returns (lam (G, k) ascending, V (G, m, k), flags (G,))."""
+    overhead dominates; docs/modal.md section 8).  Returns (lam (G, k) ascending, V (G, m, k), flags (G,));
+    with ``vectors=False`` V is None and the eigenvectors are not computed
+    (the same eigenvalues, bit for bit)."""
     A = np.ascontiguousarray(A, dtype=float)
     G, m, _ = A.shape
     k = int(min(k, m))
     mod = _eigen_module()
     if G == 0 or k == 0 or mod is None:
-        return lowest_eigenpairs_numpy(A, k)
+        lam, V, flags = lowest_eigenpairs_numpy(A, k)
+        return lam, (V if vectors else None), flags
     ffi, lib = mod.ffi, mod.lib
-    lam, V = np.empty((G, k)), np.empty((G, m, k))
+    lam = np.empty((G, k))
+    V = np.empty((G, m, k)) if vectors else None
     flags = np.zeros(G, dtype=np.intc)
     if lib.eigen_lowest_pairs(G, m, k, ffi.cast("const double *", A.ctypes.data),
-                              ffi.cast("double *", lam.ctypes.data), ffi.cast("double *", V.ctypes.data),
+                              ffi.cast("double *", lam.ctypes.data),
+                              ffi.cast("double *", V.ctypes.data) if vectors else ffi.NULL,
                               ffi.cast("int *", flags.ctypes.data)) != 0:
         raise MemoryError("eigen_lowest_pairs: out of memory")
     redo = flags != 0           # not positive definite, or QL did not converge: the NumPy path
     if redo.any():
-        lam[redo], V[redo], bad = lowest_eigenpairs_numpy(A[redo], k)
+        lr, Vr, bad = lowest_eigenpairs_numpy(A[redo], k)
+        lam[redo] = lr
+        if vectors:
+            V[redo] = Vr
         flags[redo] = bad
     return lam, V, flags.astype(bool)
 
