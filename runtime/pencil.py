@@ -267,34 +267,30 @@ class StandardPencil:
     def _solve_chunk(self, g: np.ndarray, n: int, fix_signs: bool):
         G, n = g.size, min(int(n), self.J)
         g2 = (g * g)[:, None, None]
-        lams, vecs, offsets, off = [], [], [], 0
+        lams, vecs = [], []
         for b, idx in enumerate(self.blocks):
             k = min(n, idx.size)
             w, v, flags = lowest_eigenpairs(self._block0[b][None] + g2 * self._block2[b][None], k)
             if flags.any():
                 self.indefinite.update(float(x) for x in g[flags])
             lams.append(w)
-            vecs.append(v)
-            offsets.append(off)
-            off += k
+            vecs.append(_fix_signs(v, copy=False) if fix_signs else v)
         lam_all = np.concatenate(lams, axis=1)
-        order = np.argsort(lam_all, axis=1, kind="stable")[:, :n]
-        lam = np.take_along_axis(lam_all, order, axis=1)
-        par = np.zeros((G, n), dtype=int)
-        rows = np.arange(G)[:, None]
-        parts = []
-        for b in range(len(self.blocks)):
+        order = np.argsort(lam_all, axis=1, kind="stable")
+        lam = np.take_along_axis(lam_all, order[:, :n], axis=1)
+        rank = np.empty_like(order)                      # merged position of every block eigenpair
+        np.put_along_axis(rank, order, np.arange(order.shape[1])[None, :], axis=1)
+        Y = np.zeros((G, self.J, n + 1))                  # column n collects the pairs not kept
+        par = np.zeros((G, n + 1), dtype=int)
+        rows = np.arange(G)[:, None, None]
+        off = 0
+        for b, idx in enumerate(self.blocks):
             k = vecs[b].shape[2]
-            local = order - offsets[b]
-            mask = (local >= 0) & (local < k)
-            X = np.swapaxes(vecs[b], 1, 2)[rows, np.clip(local, 0, k - 1)]   # (G, n, m_b)
-            X *= mask[:, :, None]
-            parts.append(X)
-            par[mask] = self.block_parity[b]
-        # coordinates back in the basis order: one gather along the coordinate axis
-        Yt = parts[0] if len(parts) == 1 else np.concatenate(parts, axis=2)
-        Y = np.take(np.swapaxes(Yt, 1, 2), self._unblock, axis=1)
-        return lam, (_fix_signs(Y) if fix_signs else Y), par
+            pos = np.minimum(rank[:, off:off + k], n)     # (G, k)
+            Y[rows, idx[None, :, None], pos[:, None, :]] = vecs[b]
+            par[np.arange(G)[:, None], pos] = self.block_parity[b]
+            off += k
+        return lam, Y[:, :, :n], par[:, :n]
 
     def eigenvalues(self, gammas, n: int) -> np.ndarray:
         """The ``n`` lowest ``lam = omega^2`` at each spin (G, n), ascending, without
@@ -513,9 +509,9 @@ def lowest_eigenpairs_numpy(A: np.ndarray, k: int):
     return lam, V, flags
 
 
-def _fix_signs(Y: np.ndarray) -> np.ndarray:
+def _fix_signs(Y: np.ndarray, copy: bool = True) -> np.ndarray:
     """Deterministic sign of each eigenvector: its largest-magnitude coordinate positive."""
-    Y = np.array(Y, dtype=float, copy=True)
+    Y = np.array(Y, dtype=float, copy=True) if copy else Y
     idx = np.argmax(np.abs(Y), axis=-2)
     big = np.take_along_axis(Y, idx[..., None, :], axis=-2)
     Y *= np.where(big < 0, -1.0, 1.0)

@@ -36,6 +36,16 @@
 
 #define QL_MAX_ITER 60
 
+/* sqrt(a^2 + b^2): the plain formula where it can neither overflow nor
+ * underflow (every value of the modal pencil), hypot's careful scaling only
+ * outside that range (hypot alone was most of the QL time). */
+static inline double norm2(double a, double b)
+{
+    const double fa = fabs(a), fb = fabs(b), big = fa > fb ? fa : fb, small = fa > fb ? fb : fa;
+    if (big < 1e150 && (small > 1e-150 || small == 0.0) && big > 1e-150) return sqrt(a * a + b * b);
+    return hypot(a, b);
+}
+
 /* X = L^-1 for the lower triangular L (lower triangle of S), by forward
  * substitution; X is lower triangular, its upper triangle zero. */
 static void lower_inverse(int m, const double *L, double *X)
@@ -144,20 +154,21 @@ static int implicit_ql(int m, double *d, double *e, double *W)
             if (mm == l) break;
             if (iter++ == QL_MAX_ITER) return 1;
             double g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-            double r = hypot(g, 1.0);
+            double r = norm2(g, 1.0);
             g = d[mm] - d[l] + e[l] / (g + copysign(r, g));
             double s = 1.0, c = 1.0, p = 0.0;
             int i;
             for (i = mm - 1; i >= l; --i) {
                 double f = s * e[i], b = c * e[i];
-                e[i + 1] = r = hypot(f, g);
+                e[i + 1] = r = norm2(f, g);
                 if (r == 0.0) {                 /* recover from underflow */
                     d[i + 1] -= p;
                     e[mm] = 0.0;
                     break;
                 }
-                s = f / r;
-                c = g / r;
+                const double ir = 1.0 / r;
+                s = f * ir;
+                c = g * ir;
                 g = d[i + 1] - p;
                 r = (d[i] - g) * s + 2.0 * c * b;
                 p = s * r;
@@ -255,94 +266,168 @@ static void householder_reflectors(int m, double *Z, double *d, double *e, doubl
     e[0] = 0.0;
 }
 
-/* Eigenvalues of the tridiagonal (d, e[1..m-1]) by implicit QL, no vectors
- * (the same iteration as implicit_ql: the same eigenvalues, bit for bit). */
-static int ql_values(int m, double *d, double *e)
+/* Implicit QL on several independent tridiagonals at once.  One QL rotation
+ * is a chain of dependent operations (a square root, a division, a few FMAs)
+ * and nothing else: run alone it leaves the core idle most of the time.
+ * Stepping NQ problems round-robin, one rotation at a time, lets their
+ * chains overlap.  Per problem the arithmetic is exactly implicit_ql's (the
+ * same eigenvalues and, with W, eigenvectors, bit for bit). */
+enum { QL_SCAN = 0, QL_ROTATE = 1, QL_DONE = 2, QL_FAILED = 3 };
+
+typedef struct {
+    double *d, *e, *W;                  /* W: rows rotated, or NULL (values only) */
+    int l, mm, iter, i, phase;
+    double s, c, p, g, r;
+} ql_state;
+
+static void ql_start(ql_state *q, int m, double *d, double *e, double *W)
 {
     for (int i = 1; i < m; ++i) e[i - 1] = e[i];
     e[m - 1] = 0.0;
-    for (int l = 0; l < m; ++l) {
-        int iter = 0, mm;
-        do {
-            for (mm = l; mm < m - 1; ++mm) {
-                const double dd = fabs(d[mm]) + fabs(d[mm + 1]);
-                if (fabs(e[mm]) + dd == dd) break;
-            }
-            if (mm == l) break;
-            if (iter++ == QL_MAX_ITER) return 1;
-            double g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-            double r = hypot(g, 1.0);
-            g = d[mm] - d[l] + e[l] / (g + copysign(r, g));
-            double s = 1.0, c = 1.0, p = 0.0;
-            int i;
-            for (i = mm - 1; i >= l; --i) {
-                double f = s * e[i], b = c * e[i];
-                e[i + 1] = r = hypot(f, g);
-                if (r == 0.0) {
-                    d[i + 1] -= p;
-                    e[mm] = 0.0;
-                    break;
-                }
-                s = f / r;
-                c = g / r;
-                g = d[i + 1] - p;
-                r = (d[i] - g) * s + 2.0 * c * b;
-                p = s * r;
-                d[i + 1] = g + p;
-                g = c * r - b;
-            }
-            if (r == 0.0 && i >= l) continue;
-            d[l] -= p;
-            e[l] = g;
-            e[mm] = 0.0;
-        } while (1);
-    }
-    return 0;
+    q->d = d; q->e = e; q->W = W;
+    q->l = 0; q->iter = 0; q->phase = m > 0 ? QL_SCAN : QL_DONE;
 }
+
+static inline void ql_step(ql_state *q, int m)
+{
+    double *d = q->d, *e = q->e;
+    if (q->phase == QL_SCAN) {
+        const int l = q->l;
+        int mm;
+        for (mm = l; mm < m - 1; ++mm) {
+            const double dd = fabs(d[mm]) + fabs(d[mm + 1]);
+            if (fabs(e[mm]) + dd == dd) break;
+        }
+        if (mm == l) {
+            q->iter = 0;
+            if (++q->l == m) q->phase = QL_DONE;
+            return;
+        }
+        if (q->iter++ == QL_MAX_ITER) {
+            q->phase = QL_FAILED;
+            return;
+        }
+        double g = (d[l + 1] - d[l]) / (2.0 * e[l]);
+        double r = norm2(g, 1.0);
+        q->g = d[mm] - d[l] + e[l] / (g + copysign(r, g));
+        q->s = 1.0; q->c = 1.0; q->p = 0.0;
+        q->mm = mm; q->i = mm - 1; q->phase = QL_ROTATE;
+        return;
+    }
+    /* QL_ROTATE: one rotation at row i */
+    const int i = q->i, mm = q->mm, l = q->l;
+    double s = q->s, c = q->c, p = q->p, g = q->g;
+    const double f = s * e[i], b = c * e[i];
+    double r;
+    e[i + 1] = r = norm2(f, g);
+    if (r == 0.0) {                     /* recover from underflow: scan again */
+        d[i + 1] -= p;
+        e[mm] = 0.0;
+        q->phase = QL_SCAN;
+        return;
+    }
+    const double ir = 1.0 / r;
+    s = f * ir;
+    c = g * ir;
+    g = d[i + 1] - p;
+    r = (d[i] - g) * s + 2.0 * c * b;
+    p = s * r;
+    d[i + 1] = g + p;
+    g = c * r - b;
+    if (q->W) {
+        double *wi = q->W + i * m, *wj = q->W + (i + 1) * m;
+        for (int k = 0; k < m; ++k) {
+            const double t = wj[k];
+            wj[k] = s * wi[k] + c * t;
+            wi[k] = c * wi[k] - s * t;
+        }
+    }
+    if (i - 1 >= l) {
+        q->s = s; q->c = c; q->p = p; q->g = g; q->i = i - 1;
+        return;
+    }
+    d[l] -= p;                          /* sweep done */
+    e[l] = g;
+    e[mm] = 0.0;
+    q->phase = QL_SCAN;
+}
+
+static void ql_multi(int nq, int m, ql_state *q)
+{
+    for (int active = nq; active;) {
+        active = 0;
+        for (int j = 0; j < nq; ++j)
+            if (q[j].phase < QL_DONE) {
+                ql_step(&q[j], m);
+                if (q[j].phase < QL_DONE) ++active;
+            }
+    }
+}
+
+#define NQ 8                            /* spins whose QL runs interleaved (4: 15 % slower here) */
 
 int eigen_lowest_pairs(int G, int m, int k, const double *A, double *lam, double *V, int *flags)
 {
-    double *S = malloc(sizeof(double) * m * m), *X = malloc(sizeof(double) * m * m);
-    double *d = malloc(sizeof(double) * m), *e = malloc(sizeof(double) * m), *hh = malloc(sizeof(double) * m);
+    double *S = malloc(sizeof(double) * NQ * m * m), *X = malloc(sizeof(double) * m * m);
+    double *d = malloc(sizeof(double) * NQ * m), *e = malloc(sizeof(double) * NQ * m);
+    double *hh = malloc(sizeof(double) * m);
     int *order = malloc(sizeof(int) * m);
+    ql_state q[NQ];
     int status = 0;
     if (!S || !X || !d || !e || !hh || !order) {
         status = -1;
         goto done;
     }
-    for (int g = 0; g < G; ++g) {
-        const double *Ag = A + (size_t)g * m * m;
-        for (int i = 0; i < m * m; ++i) S[i] = Ag[i];
-        flags[g] = cholesky_factor(m, S) != 0;
-        if (flags[g]) continue;
-        lower_inverse(m, S, X);
-        gram_lower(m, X, S);                    /* S = A^-1 */
-        int bad;
-        if (V) {
-            bad = eigen_in_place(m, S, d, e);
-        } else {                                /* eigenvalues only: no Q, no rotations */
-            householder_reflectors(m, S, d, e, hh);
-            bad = ql_values(m, d, e);
-        }
-        if (bad) {
-            flags[g] = 2;
-            continue;
-        }
-        for (int i = 0; i < m; ++i) {           /* indices by descending mu (insertion sort) */
-            int j = i;
-            while (j > 0 && d[order[j - 1]] < d[i]) {
-                order[j] = order[j - 1];
-                --j;
+    for (int g0 = 0; g0 < G; g0 += NQ) {
+        const int ng = G - g0 < NQ ? G - g0 : NQ;
+        for (int j = 0; j < ng; ++j) {
+            const int g = g0 + j;
+            double *Sj = S + (size_t)j * m * m, *dj = d + (size_t)j * m, *ej = e + (size_t)j * m;
+            const double *Ag = A + (size_t)g * m * m;
+            for (int i = 0; i < m * m; ++i) Sj[i] = Ag[i];
+            q[j].phase = QL_DONE;
+            flags[g] = cholesky_factor(m, Sj) != 0;
+            if (flags[g]) continue;
+            lower_inverse(m, Sj, X);
+            gram_lower(m, X, Sj);               /* S = A^-1 */
+            if (V) {
+                householder_tridiagonal(m, Sj, dj, ej);
+                for (int i = 0; i < m; ++i)     /* Q -> Q^T: the rotations act on rows */
+                    for (int c = 0; c < i; ++c) {
+                        const double t = Sj[i * m + c];
+                        Sj[i * m + c] = Sj[c * m + i];
+                        Sj[c * m + i] = t;
+                    }
+            } else {                            /* eigenvalues only: no Q, no rotations */
+                householder_reflectors(m, Sj, dj, ej, hh);
             }
-            order[j] = i;
+            ql_start(&q[j], m, dj, ej, V ? Sj : NULL);
         }
-        double *lg = lam + (size_t)g * k;
-        for (int j = 0; j < k; ++j) lg[j] = 1.0 / d[order[j]];
-        if (!V) continue;
-        double *Vg = V + (size_t)g * m * k;
-        for (int j = 0; j < k; ++j) {
-            const double *row = S + order[j] * m;
-            for (int i = 0; i < m; ++i) Vg[i * k + j] = row[i];
+        ql_multi(ng, m, q);
+        for (int j = 0; j < ng; ++j) {
+            const int g = g0 + j;
+            if (flags[g]) continue;
+            if (q[j].phase == QL_FAILED) {
+                flags[g] = 2;
+                continue;
+            }
+            const double *dj = d + (size_t)j * m, *Sj = S + (size_t)j * m * m;
+            for (int i = 0; i < m; ++i) {       /* indices by descending mu (insertion sort) */
+                int t = i;
+                while (t > 0 && dj[order[t - 1]] < dj[i]) {
+                    order[t] = order[t - 1];
+                    --t;
+                }
+                order[t] = i;
+            }
+            double *lg = lam + (size_t)g * k;
+            for (int c = 0; c < k; ++c) lg[c] = 1.0 / dj[order[c]];
+            if (!V) continue;
+            double *Vg = V + (size_t)g * m * k;
+            for (int c = 0; c < k; ++c) {
+                const double *row = Sj + order[c] * m;
+                for (int i = 0; i < m; ++i) Vg[i * k + c] = row[i];
+            }
         }
     }
 done:
