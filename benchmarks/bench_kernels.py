@@ -227,7 +227,8 @@ def markdown(res: dict) -> str:
         ops = c["ops"]
         o_ours = ops[c["scheme"]]["free_mass_forces"]
         o_leg = ops["legendre"]["free_mass_forces"]
-        frows.append([c["order"], f"{c['nx']}x{c['ny']}", f"{c['grid'][0]}x{c['grid'][1]}",
+        grid = f"{c['grid'][0]}x{c['grid'][1]}" if c["grid"] != [1, 1] else "(no factored arrays)"
+        frows.append([c["order"], f"{c['nx']}x{c['ny']}", grid,
                       f"{o_leg:,.0f}", f"{100 * o_leg / (t['today_kernel'] * peak):.1f} %",
                       f"{o_ours:,.0f}", f"{100 * o_ours / (t['ours_kernel'] * peak):.1f} %",
                       f"{100 * (t['ours_rhs'] - t['ours_kernel']) / t['ours_rhs']:.0f} %"])
@@ -241,6 +242,31 @@ def markdown(res: dict) -> str:
         brows.append([f"{c['order']} {c['nx']}x{c['ny']}"] +
                      [f"{100 * c['ops_terms'].get(k, 0.0) / tot:.0f} %" for k in kinds])
     out.append(table(["model"] + kinds, brows))
+    hoc = [c for c in res["cases"] if c["order"] == "hoc"]
+    foac = [c for c in res["cases"] if c["order"] == "foac"]
+    red = [c["ops"]["legendre"]["free_mass_forces"] / c["ops"][c["scheme"]]["free_mass_forces"] for c in hoc]
+    eff = [100 * c["ops"][c["scheme"]]["free_mass_forces"] / (c["times"]["ours_kernel"]["median"] * peak) for c in hoc]
+    out += ["", "Reading the floor:", "",
+            f"* **hoc**: the quadrature scheme needs {min(red):.1f}-{max(red):.1f}x fewer FMAs than the Legendre "
+            "factorization over these mode counts, because the running-integral kernels are outer products in the "
+            "direction they do not integrate (`HX` in zeta, `HY` in xi): the quartic mass term becomes a sum of "
+            "Kronecker products over one direction's Gauss points instead of a rank-P update. The kernel runs "
+            f"at {min(eff):.1f}-{max(eff):.1f} % of the FMA peak: its loops run over the Gauss points of one "
+            "direction (tens) and the modes of one direction (a few), so the vector units are mostly partly "
+            "filled and the many small steps are latency-bound. Most of the operations are the fields at the "
+            "points (the `q` and `qd` contractions of `HX`, `HY`, `psi`); the visible next steps are to contract "
+            "`q` and `qd` in one pass over each table (two right-hand sides per load), to use the symmetry of "
+            "`hx_rr'` in the keeps, and, at small J, to pack the per-point arrays to full vector widths.",
+            "* **foac**: only dense arrays, fused per contraction pattern and power of Omega into one matrix "
+            "each at model build (the stiffness `K_B + Omega^2 (C - M)` is two matrix-vector products); the "
+            "modal mass block is constant and factored once, so the solve is a block elimination on the hub "
+            "row (`J^2`) instead of a Cholesky factorization (`(J+1)^3/6`). What is left is a handful of "
+            "`J x J` matrix-vector products, memory-bound at these sizes."
+            + (f" At {foac[-1]['nx']}x{foac[-1]['ny']} the solve is "
+               f"{100 * (foac[-1]['times']['ours_rhs']['median'] - foac[-1]['times']['ours_kernel']['median']) / foac[-1]['times']['ours_rhs']['median']:.0f} % "
+               "of the right-hand side." if foac else ""),
+            "* **the solve** (hoc): a Cholesky factorization of the `(J+1) x (J+1)` mass matrix per call, "
+            "latency-bound at small J (one square root and one division per pivot in a dependent chain)."]
     return "\n".join(out) + "\n"
 
 

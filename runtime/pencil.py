@@ -431,9 +431,8 @@ def _lower_triangular_inverse(L: np.ndarray) -> np.ndarray:
 def lowest_eigenpairs(A: np.ndarray, k: int, vectors: bool = True):
     """:func:`lowest_eigenpairs_numpy`, computed in one C loop over the stack
     (``runtime/csrc/eigen.c``: the same Cholesky-inverse algorithm with a dense
-    symmetric eigensolver written for these sizes; 1.4-1.5x faster than
-    NumPy's batched LAPACK at 15 x 15 and 20 x 20, where LAPACK's per-call
-    overhead dominates; docs/modal.md section 8).  Returns (lam (G, k) ascending, V (G, m, k), flags (G,));
+    symmetric eigensolver written for these sizes, where LAPACK's per-call
+    overhead dominates; QL of several spins interleaved; docs/modal.md section 8).  Returns (lam (G, k) ascending, V (G, m, k), flags (G,));
     with ``vectors=False`` V is None and the eigenvectors are not computed
     (the same eigenvalues, bit for bit)."""
     A = np.ascontiguousarray(A, dtype=float)

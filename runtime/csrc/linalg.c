@@ -13,11 +13,12 @@ int cholesky_factor(int n, double *A)
         if (!(d > 0.0) || !isfinite(d)) return k + 1;
         d = sqrt(d);
         ak[k] = d;
+        const double inv = 1.0 / d;                    /* one division per pivot */
         for (int i = k + 1; i < n; ++i) {
             double *ai = A + (size_t)i * n;
             double s = ai[k];
             for (int j = 0; j < k; ++j) s -= ai[j] * ak[j];
-            ai[k] = s / d;
+            ai[k] = s * inv;
         }
     }
     return 0;
