@@ -189,7 +189,8 @@ static inline void q_zc(int Nx, int Ny, int G, int H, const double *b, const dou
             const double *bs = b + (size_t)s * H;
             for (int h = 0; h < H; ++h) t[h] += vs * bs[h];
         }
-        for (int g = 1; g < G; ++g) memcpy(t + (size_t)g * H, t, sizeof(double) * (size_t)H);
+        for (int g = 1; g < G; ++g)
+            for (int h = 0; h < H; ++h) t[(size_t)g * H + h] = t[h];
     }
 }
 

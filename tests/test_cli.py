@@ -91,7 +91,8 @@ def test_explain_lists_only_the_effects_the_scene_uses():
 @pytest.mark.parametrize("method", ["dop853", "scipy-dop853"])
 def test_ctrl_c_keeps_the_trajectory_so_far(tmp_path, method):
     long = tmp_path / "long.toml"
-    text = (ROOT / "scenes" / "torque60_hoc.toml").read_text().replace("t_end = 6.0", "t_end = 600.0")
+    # long enough to be still running when interrupted (the fast path runs 600 s of it in seconds)
+    text = (ROOT / "scenes" / "torque60_hoc.toml").read_text().replace("t_end = 6.0", "t_end = 60000.0")
     assert 'method = "dop853"' in text
     long.write_text(text.replace('method = "dop853"', f'method = "{method}"'))
     out = tmp_path / "long"
@@ -106,6 +107,6 @@ def test_ctrl_c_keeps_the_trajectory_so_far(tmp_path, method):
     assert "Traceback" not in stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "interrupted" and "SIGINT" in summary["message"]
-    assert 0.0 < summary["t_stop"] < 600.0
+    assert 0.0 < summary["t_stop"] < 60000.0
     data = np.load(out / "trajectory.npz")
     assert data["t"][-1] == summary["t_stop"] and np.all(np.isfinite(data["q"]))

@@ -26,16 +26,20 @@ int cholesky_factor(int n, double *A)
 
 void cholesky_substitute(int n, const double *A, double *b)
 {
+    if (n <= 0) return;
+    double inv[n];                                     /* the divisions, off the dependent chain */
+    for (int i = 0; i < n; ++i) inv[i] = 1.0 / A[(size_t)i * n + i];
     for (int i = 0; i < n; ++i) {                      /* L z = b */
         const double *ai = A + (size_t)i * n;
         double s = b[i];
         for (int j = 0; j < i; ++j) s -= ai[j] * b[j];
-        b[i] = s / ai[i];
+        b[i] = s * inv[i];
     }
-    for (int i = n - 1; i >= 0; --i) {                 /* L^T x = z */
-        double s = b[i];
-        for (int j = i + 1; j < n; ++j) s -= A[(size_t)j * n + i] * b[j];
-        b[i] = s / A[(size_t)i * n + i];
+    for (int i = n - 1; i >= 0; --i) {                 /* L^T x = z, by rows of L (contiguous) */
+        const double *ai = A + (size_t)i * n;
+        const double x = b[i] * inv[i];
+        b[i] = x;
+        for (int j = 0; j < i; ++j) b[j] -= ai[j] * x;
     }
 }
 
