@@ -48,7 +48,14 @@ def versions() -> dict:
     return out
 
 
-def machine() -> dict:
+def machine() -> str:
+    """One line: CPU, cores, versions (the text the older benchmarks print)."""
+    import scipy
+    return (f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"NumPy {np.__version__}, SciPy {scipy.__version__}; BLAS threads pinned to 1")
+
+
+def machine_info() -> dict:
     from runtime.build import CFLAGS
     return {"cpu": cpu_model(), "cores": os.cpu_count(), "platform": platform.platform(),
             "blas_threads": os.environ.get("ROTPLATE_THREADS", "1"), "cflags": list(CFLAGS)}

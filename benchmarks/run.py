@@ -17,7 +17,7 @@ import os
 import sys
 import time
 
-from common import ROOT, machine, versions
+from common import ROOT, machine_info, versions
 
 import runtime  # noqa: F401  (pins BLAS threads)
 
@@ -80,7 +80,7 @@ def main(argv) -> int:
     names = [a for a in argv if not a.startswith("--")] or list(BENCHES)
     t_start = time.perf_counter()
     res = {"date": time.strftime("%Y-%m-%d %H:%M %Z"), "command": "make bench (python benchmarks/run.py"
-           + (" " + " ".join(argv) if argv else "") + ")", "machine": machine(), "versions": versions(),
+           + (" " + " ".join(argv) if argv else "") + ")", "machine": machine_info(), "versions": versions(),
            "pydy": pydy, "load": [os.getloadavg()[0]], "results": {}, "seconds": {}}
     for name in names:
         mod = importlib.import_module(BENCHES[name])

@@ -32,12 +32,11 @@ def _one(job) -> str:
 def _scene_jobs() -> list:
     """(structure, effects, motion, Nx, Ny, nqx, nqz) of the shipped time scenes
     whose models are compiled for their mode count."""
-    from pathlib import Path
-
     from . import schemes
+    from .resources import scenes_dir
     from .scene import load_scene
     jobs = set()
-    for path in sorted((Path(__file__).resolve().parent.parent / "scenes").glob("*.toml")):
+    for path in sorted(scenes_dir().glob("*.toml")):
         try:
             sc = load_scene(path)
         except Exception:  # noqa: BLE001 (a scene that does not load is not prebuilt)

@@ -130,7 +130,8 @@ def test_gauss_grid_is_exact_and_minimal():
 def _rhs(m, y):
     from runtime.simulate import _System
     import dataclasses
-    sc = runtime.load_scene(B.ROOT / "scenes" / "torque60_foac.toml")
+    from runtime.resources import scenes_dir
+    sc = runtime.load_scene(scenes_dir() / "torque60_foac.toml")
     sc = dataclasses.replace(sc, plate=PLATE, hub=HUB,
                              modes=dataclasses.replace(sc.modes, Nx=m.Nx, Ny=m.Ny),
                              motion=dataclasses.replace(sc.motion, q0=(), qd0=()))
