@@ -164,7 +164,9 @@ def test_diverged_points_are_results(tmp_path, client):
 
 
 def test_a_worker_that_dies_is_retried_once_then_the_point_is_failed(tmp_path, client):
-    axes = '[[sweep.axis]]\nfield = "time.t_end"\nvalues = [0.1, 600.0, 0.2]\n'
+    # the middle point must still be running when the worker is killed twice (the C fast path runs
+    # 600 s of this 2x2 model within the killer's waits)
+    axes = '[[sweep.axis]]\nfield = "time.t_end"\nvalues = [0.1, 60000.0, 0.2]\n'
     sw = load_sweep(_sweep_file(tmp_path, axes), changes={"modes.Nx": 2, "modes.Ny": 2, "output.plots": False})
     long_key = f"rotplate-point-{sw.points[1].id}-"
     kills = []
