@@ -24,7 +24,11 @@ def _one(job) -> str:
     effects = tuple(e for e in effects_of_order(order) if e in present) if isinstance(order, str) else order
     t0 = time.perf_counter()
     build.build(structure, effects, motion, tuple(sizes) or None)
-    label = order if isinstance(order, str) else "custom"
+    if isinstance(order, str):
+        label = order
+    else:
+        from derive import codegen
+        label = codegen.variant_id(build.equations(structure), effects)
     at = f" {sizes[0]}x{sizes[1]}" if sizes else ""
     return f"{structure} {label:4s} {motion:10s}{at} ready ({time.perf_counter() - t0:.2f} s)"
 
