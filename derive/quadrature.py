@@ -66,6 +66,13 @@ def _outer(k: tuple, var: str):
         return None
     if tag in ("d", "rint"):
         return None if k[1] == var else _outer(k[2], var)
+    if tag == "rint_from":                          # int_c^var: like rint
+        return None if k[1] == var else _outer(k[3], var)
+    if tag == "at":                                 # a field at var = c: its factors at c
+        if k[1] != var:
+            return _outer(k[3], var)
+        o = _outer(k[3], var)
+        return (("at", k[1], k[2], o[0]), ("at", k[1], k[2], o[1])) if o else None
     return None
 
 
@@ -77,6 +84,8 @@ def strip(k: tuple, var: str) -> tuple:
         return K.mono(k[1], 0) if var == "xi" else K.mono(0, k[2])
     if tag in ("d", "rint"):
         return (tag, k[1], strip(k[2], var)) if k[1] == var else strip(k[2], var)
+    if tag in ("rint_from", "at"):
+        return (tag, k[1], k[2], strip(k[3], var)) if k[1] == var else strip(k[3], var)
     if tag == "mul":
         return K.mul(strip(k[1], var), strip(k[2], var))
     return k

@@ -2,6 +2,12 @@ typedef struct beam_ext_model {
     int J, Nx, Ny;
     double a, rhoA, EI, R, J_oh, cb, sb, m_t, I_t, c_K, c_M;
     double *work;
+    int scheme;
+    int nqx, nqz;
+    const double *const *tab;
+    const double *mass_L;
+    const double *mass_x;
+    double mass_sxs;
     int P_HX_HX, Px_HX_HX, Pz_HX_HX;
     const double *HX_HX_norm, *HX_HX_F, *HX_HX_Fx, *HX_HX_Fz;
     const double *psi_psi;

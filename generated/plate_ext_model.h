@@ -17,6 +17,12 @@ typedef struct plate_ext_model {
     int J, Nx, Ny;                      /* number of assumed modes */
     double a, b, h, rho, D, mu, R, J_oh, cb, sb, m_t, I_t, c_K, c_M;
     double *work;               /* scratch: <variant>_work_size() doubles */
+    int scheme;                 /* contraction scheme: 0 legendre, 1 quadrature (<variant>.c) */
+    int nqx, nqz;               /* quadrature: Gauss points in xi and zeta */
+    const double *const *tab;   /* quadrature: tables, in the order of <variant>.json "tables" */
+    const double *mass_L;       /* Cholesky factor of the modal mass block when it is constant, or NULL */
+    const double *mass_x;       /* its inverse times the hub coupling when that is constant too, or NULL */
+    double mass_sxs;            /* hub coupling . mass_x */
     int P_HX_HX, Px_HX_HX, Pz_HX_HX;       /* int int HX * HX, rank 4, factored */
     const double *HX_HX_norm, *HX_HX_F, *HX_HX_Fx, *HX_HX_Fz;
     int P_HYc_HYc, Px_HYc_HYc, Pz_HYc_HYc;     /* int int HYc * HYc, rank 4, factored */

@@ -166,3 +166,23 @@ def test_constant_mass_block_factored_once(order):
 def test_hoc_mass_block_is_not_constant():
     m = runtime.build_model(PLATE, HUB, 3, 3, order="hoc")
     assert m.solver == "cholesky"
+
+
+@pytest.mark.parametrize("body", ("plate", "beam"))
+@pytest.mark.parametrize("motion", ("free", "prescribed"))
+def test_extended_structures_schemes_agree(body, motion):
+    """The extended structures (setting angle, tip body, damping: kernels at a
+    point, running integrals from the centre line) in both schemes."""
+    b = PLATE if body == "plate" else runtime.Beam(L=1.1, rhoA=2.5, EI=90.0)
+    nx, ny = (3, 3) if body == "plate" else (4, 1)
+    hub = runtime.Hub(R=0.3, J_oh=0.7, setting_angle=25.0)
+    tip, damping = runtime.Tip(mass=0.4, inertia=0.01), runtime.Damping(stiffness_proportional=1e-4,
+                                                                      mass_proportional=0.05)
+    kw = dict(order="hoc", motion=motion, tip=tip, damping=damping)
+    ref = runtime.build_model(b, hub, nx, ny, scheme="legendre", **kw)
+    spe = runtime.build_model(b, hub, nx, ny, scheme="quadrature", **kw)
+    assert ref.structure.endswith("_ext")
+    for seed in (0, 1):
+        a, c = _all_outputs(ref, seed), _all_outputs(spe, seed)
+        for key in a:
+            _close(c[key], a[key], 1e-13, key)
