@@ -6,7 +6,7 @@ PY ?= python3
 derive:          ## regenerate generated/ from the symbolic derivation
 	$(PY) -m derive generated
 
-build:           ## compile every standard kernel variant into the cache
+build:           ## compile the kernels the shipped scenes run into the cache
 	$(PY) -m runtime.prebuild
 
 test:            ## the test suite (what CI runs, inside the project venv: sh tools/test.sh)

@@ -143,10 +143,12 @@ def _compiler_available() -> bool:
     return shutil.which(os.environ.get("CC", cc).split()[0]) is not None
 
 
-def build(structure: str, effects: tuple[str, ...], motion: str, sizes: tuple[int, ...] | None = None):
+def build(structure: str, effects: tuple[str, ...], motion: str, sizes: tuple[int, ...] | None = None,
+          scheme: str | None = None):
     """Compiled module (with ``.ffi`` and ``.lib``) for one kernel variant;
     with ``sizes = (Nx, Ny, nqx, nqz)`` the quadrature scheme alone, compiled
-    for that mode count and grid (the generic module reads them at run time)."""
+    for that mode count and grid (the generic module reads them at run time);
+    with ``scheme`` that contraction scheme alone (default: both)."""
     if motion not in MOTIONS:
         raise ValueError(f"motion must be one of {MOTIONS}, not {motion!r}")
     prefix, files = _variant_sources(structure, tuple(effects))
@@ -162,7 +164,9 @@ def build(structure: str, effects: tuple[str, ...], motion: str, sizes: tuple[in
     defines = ["-DWITHOUT_PRESCRIBED" if motion == "free" else "-DWITHOUT_FREE_HUB"]
     if sizes:
         defines += [f"-DROTPLATE_{k}={int(v)}" for k, v in zip(("NX", "NY", "NQX", "NQZ"), sizes)]
-        defines.append("-DWITHOUT_LEGENDRE")
+        scheme = "quadrature"
+    if scheme:
+        defines.append("-DWITHOUT_LEGENDRE" if scheme == "quadrature" else "-DWITHOUT_QUADRATURE")
     glue = _glue(structure, prefix, motion)
     modname = f"{MODULE_PREFIX}{prefix}_{motion}_{_digest(cdef, glue, defines, files)}"
     return _load_or_build(modname, files, cdef, glue, defines)

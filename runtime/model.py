@@ -102,7 +102,7 @@ class Model:
         grid = _schemes.grid(data, meta, Nx, Ny)
         self.specialized = self.scheme == "quadrature" and _schemes.specialize(specialize)
         sizes = (Nx, Ny) + grid if self.specialized else None
-        self.module = _build.build(structure, self.effects, motion, sizes)
+        self.module = _build.build(structure, self.effects, motion, sizes, self.scheme)
         self.ffi, self.lib = self.module.ffi, self.module.lib
         if sizes:
             sz = self.ffi.new("int[4]")

@@ -214,7 +214,9 @@ def test_symmetric_plate_responds_symmetrically():
     assert set(ext_model.effects) == set(base.effects)
     r_edge, r_centre = simulate(base), simulate(base, model=ext_model)
     assert np.max(np.abs(r_edge.q[:, odd])) > 1e-6
-    assert np.max(np.abs(r_centre.q[:, odd])) == 0.0
+    # zero up to rounding: the quadrature scheme's Gauss points are mirror images only to
+    # rounding, so the antisymmetric parts cancel to ~1e-16 m instead of exactly (edge: 2e-6 m)
+    assert np.max(np.abs(r_centre.q[:, odd])) < 1e-13
     assert r_centre.peak_tip[0] == pytest.approx(r_edge.peak_tip[0], abs=1e-5)
     assert round(r_centre.peak_tip[0], 3) == round(r_edge.peak_tip[0], 3) == 0.320
     assert np.max(np.abs(r_centre.tip - r_edge.tip)) < 5e-5
