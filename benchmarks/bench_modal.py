@@ -1,6 +1,6 @@
 """Modal sweep: 1601 spins gamma in [0, 16] (Fig. 6 case: square plate,
 delta = 2, 5 x 7 modes), the 8 lowest frequencies; CPU time of the whole
-process (every thread counts), contenders interleaved, 3 rounds, medians.
+process (every thread counts), contenders interleaved, 5 rounds, medians.
 
 Baselines: ``scipy.linalg.eigh(K(gamma), M, subset_by_index=[0, 7])`` per
 spin with the matrices built once (``K(gamma) = K0 + gamma^2 K2``), with
@@ -13,6 +13,9 @@ mpmath at higher mode counts.
 """
 from __future__ import annotations
 
+import contextlib
+import os
+import time
 from fractions import Fraction
 
 import numpy as np
@@ -27,6 +30,7 @@ from runtime.threads import worker_threads
 NX, NY, SIGMA, DELTA, MU = 5, 7, 1.0, 2.0, 0.3
 GAMMA = np.linspace(0.0, 16.0, 1601)
 N = 8
+ROUNDS = 5          # the sweep's calls are short (tens of ms): more rounds for a stable median
 
 
 def _eigh_loop(lm, vectors: bool):
@@ -46,6 +50,36 @@ def _rebuilt_loop():
     return np.sqrt(np.array(w_out))
 
 
+@contextlib.contextmanager
+def _workers(n: int):
+    """The modal solver on ``n`` threads inside the block."""
+    old = os.environ.get("ROTPLATE_WORKERS")
+    os.environ["ROTPLATE_WORKERS"] = str(n)
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ["ROTPLATE_WORKERS"]
+        else:
+            os.environ["ROTPLATE_WORKERS"] = old
+
+
+def _one_thread(fn):
+    """Process CPU time of ``fn`` with the solver on one thread: the CPU-time
+    comparison (threads only add CPU time, and on a shared VM their
+    contention adds more)."""
+    def timed():
+        with _workers(1):
+            return process_time(fn)
+    return timed
+
+
+def _wall(fn):
+    t0 = time.perf_counter()
+    fn()
+    return time.perf_counter() - t0
+
+
 def run() -> dict:
     problem = modal_problem(NX, NY, SIGMA, DELTA, MU)
     lm = dimensionless_model(NX, NY, SIGMA, DELTA, MU)
@@ -54,12 +88,14 @@ def run() -> dict:
         "eigh_vectors": lambda: process_time(lambda: _eigh_loop(lm, True)),
         "eigh_values": lambda: process_time(lambda: _eigh_loop(lm, False)),
         "eigh_rebuilt": lambda: process_time(_rebuilt_loop),
-        "ours_pairs": lambda: process_time(lambda: problem.solve_many(GAMMA, N)),
-        "ours_values": lambda: process_time(lambda: problem.eigenvalues(GAMMA, N)),
-        "ours_sweep": lambda: process_time(lambda: modal_sweep(problem, GAMMA, N, detect=False)),
-        "ours_sweep_events": lambda: process_time(lambda: modal_sweep(problem, GAMMA, N)),
+        "ours_pairs": _one_thread(lambda: problem.solve_many(GAMMA, N)),
+        "ours_values": _one_thread(lambda: problem.eigenvalues(GAMMA, N)),
+        "ours_sweep": _one_thread(lambda: modal_sweep(problem, GAMMA, N, detect=False)),
+        "ours_sweep_events": _one_thread(lambda: modal_sweep(problem, GAMMA, N)),
+        "eigh_vectors_wall": lambda: _wall(lambda: _eigh_loop(lm, True)),
+        "ours_sweep_wall_threads": lambda: _wall(lambda: modal_sweep(problem, GAMMA, N, detect=False)),
     }
-    times = interleaved(contenders, rounds=3)
+    times = interleaved(contenders, rounds=ROUNDS)
     w_ref = _eigh_loop(lm, True)
     lam, _, _ = problem.solve_many(GAMMA, N)
     w_vals = np.sqrt(problem.eigenvalues(GAMMA, N))
@@ -95,14 +131,18 @@ def markdown(res: dict) -> str:
         ["ours: `modal_sweep` + veering events and chains", f"{t['ours_sweep_events']:.3f}",
          f"{base_v / t['ours_sweep_events']:.1f}x", ""],
     ]
+    wall = (f"Wall time, the solver on its default {res['threads']} threads: `modal_sweep` (pairs + refinement "
+            f"+ tracking) {t['ours_sweep_wall_threads']:.3f} s against {t['eigh_vectors_wall']:.3f} s for the eigh "
+            f"loop with eigenpairs ({t['eigh_vectors_wall'] / t['ours_sweep_wall_threads']:.1f}x).")
     acc = [[a["modes"], f"{a['gamma']:g}", f"{a['naive']:.1e}", f"{a['plain']:.1e}", f"{a['ours']:.1e}"]
            for a in res["accuracy"]]
     return "\n".join([
         "## Modal sweep", "",
         f"{res['spins']} spins gamma in [0, 16], {res['modes'][0]} x {res['modes'][1]} modes, sigma = 1, "
         f"delta = 2, mu = 0.3, the {res['n']} lowest frequencies. Process CPU time (all threads; ours uses "
-        f"{res['threads']}), median of 3 interleaved rounds.", "",
-        table(["method", "CPU [s]", "vs eigh, pairs", "vs eigh, values"], rows), "",
+        f"{res['threads']} threads by default; its CPU-time rows run on one), median of "
+        f"{len(next(iter(res['times'].values()))['rounds'])} interleaved rounds.", "",
+        table(["method", "CPU [s]", "vs eigh, pairs", "vs eigh, values"], rows), "", wall, "",
         f"Largest relative difference of the {res['n']} x {res['spins']} frequencies from the eigh loop: "
         f"pairs {res['agree_pairs']:.1e}, values only {res['agree_values']:.1e}, sweep {res['agree_sweep']:.1e}; "
         f"refined grid {res['refined']} points; {res['events']} events.", "",
