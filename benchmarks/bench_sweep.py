@@ -2,7 +2,7 @@
 scheduling + result-writing overhead per point against the same points computed
 and written one after the other in one process (the work a sweep distributes).
 
-Points: the paper's torque pulse (hoc, 3 x 4 modes, 2 s simulated, about 1 s
+Points: the paper's torque pulse (hoc, 3 x 4 modes, T_END s simulated, about 1 s
 each here) at 32 torque amplitudes.  Both clusters are started before the
 clock runs (their start-up is reported separately); every measurement writes
 into a fresh folder, so each sweep computes all of its points.
@@ -19,6 +19,8 @@ from common import ROOT, machine, table
 import runtime  # noqa: F401  (pins BLAS threads)
 
 N_POINTS = 32
+#: simulated time of a point [s]: about one second of work each on the project machine
+T_END = 20.0
 
 
 def _sweep_scene():
@@ -27,7 +29,7 @@ def _sweep_scene():
          "sweep": {"base": str(ROOT / "scenes" / "torque5_hoc.toml"),
                    "axis": [{"field": "motion.tau0", "range": {"start": 1.0, "stop": 8.75, "num": N_POINTS}}]},
          "output": {"plots": False}}
-    return sweep_from_dict(d, changes={"time.t_end": 2.0, "output.plots": False})
+    return sweep_from_dict(d, changes={"time.t_end": T_END, "output.plots": False})
 
 
 def _direct(sw, out: Path) -> float:
@@ -92,7 +94,7 @@ def run() -> str:
             ["sweep on a 1-worker Dask cluster", f"{t1:.2f}", f"{t1 / N_POINTS:.3f}", f"{t_direct / t1:.2f}x"],
             ["sweep on a 2-worker Dask cluster", f"{t2:.2f}", f"{t2 / N_POINTS:.3f}", f"{t_direct / t2:.2f}x"]]
     out = ["## Sweeps on Dask", "",
-           f"Machine: {machine()}.  {N_POINTS} points of the torque pulse (hoc, 3 x 4 modes, 2 s simulated), "
+           f"Machine: {machine()}.  {N_POINTS} points of the torque pulse (hoc, 3 x 4 modes, {T_END:g} s simulated), "
            f"load average {load:.2f} after the run.  Cluster start-up (not in the times): 1 worker "
            f"{start1:.1f} s, 2 workers {start2:.1f} s.", "",
            table(["how", "wall [s]", "per point [s]", "speed-up over the direct loop"], rows), "",

@@ -25,6 +25,13 @@ def _pyproject() -> dict:
 # the installed wheel
 
 
+def _clean_env(**extra) -> dict:
+    """The environment of a fresh shell: no checkout on the path, no active venv."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """A wheel built from this checkout, installed (without extras) into a fresh venv."""
@@ -36,14 +43,13 @@ def installed(tmp_path_factory):
     venv = tmp / "venv"
     subprocess.run([PY, "-m", "venv", str(venv)], check=True)
     pip = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", str(wheels[0])],
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, env=_clean_env(), cwd=tmp)
     assert pip.returncode == 0, pip.stderr[-2000:]
     return {"venv": venv, "wheel": wheels[0], "tmp": tmp}
 
 
-def _in_venv(installed, *args, cwd, env=None):
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env.update(ROTPLATE_CACHE=str(installed["tmp"] / "kernels"), **(env or {}))
+def _in_venv(installed, *args, cwd):
+    env = _clean_env(ROTPLATE_CACHE=installed["tmp"] / "kernels")
     return subprocess.run([str(installed["venv"] / "bin" / args[0]), *args[1:]], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=600)
 
@@ -98,7 +104,8 @@ def test_installed_commands_work_without_sympy(installed, tmp_path):
 
 def test_pip_install_of_the_source_folder_works_too(installed, tmp_path):
     p = subprocess.run([str(installed["venv"] / "bin" / "python"), "-m", "pip", "install", "--quiet",
-                        "--no-deps", "--force-reinstall", str(ROOT)], capture_output=True, text=True)
+                        "--no-deps", "--force-reinstall", str(ROOT)], capture_output=True, text=True,
+                       env=_clean_env(), cwd=tmp_path)
     assert p.returncode == 0, p.stderr[-2000:]
     r = _in_venv(installed, "rotplate", "explain", "--example", "spinup_foac", cwd=tmp_path)
     assert r.returncode == 0 and "no hub equation" in r.stdout
