@@ -1,4 +1,4 @@
-"""The free-vibration pencil of the spinning plate, assembled exactly (SPEC section 3).
+"""The free-vibration pencil of the spinning plate, assembled exactly (docs/physics.md section 3).
 
 The linearized ``foac`` equations at constant spin give the symmetric pencil
 
@@ -74,7 +74,7 @@ __all__ = ["StandardPencil", "ModalProblem", "Spectrum", "modal_problem", "lowes
            "lowest_eigenpairs_numpy", "naive_eigenvalues", "reference_eigenvalues", "evaluate_w",
            "mode_parity_names", "STRUCTURE", "ORDER"]
 
-#: Structure and model order of the linearized free-vibration problem (SPEC section 3).
+#: Structure and model order of the linearized free-vibration problem (docs/physics.md section 3).
 STRUCTURE = "plate"
 ORDER = "foac"
 
@@ -332,7 +332,7 @@ class StandardPencil:
 
 
 class ModalProblem(StandardPencil):
-    """The pencil of SPEC section 3 in M-orthonormal coordinates (see the module doc).
+    """The pencil of docs/physics.md section 3 in M-orthonormal coordinates (see the module doc).
 
     Attributes: ``Nx, Ny, J, sigma, delta, mu``; ``A0 = T^T KBbar T``,
     ``A2 = T^T (Cbar - Mbar) T`` (J x J floats, symmetric); ``Tx, Ty`` (upper
