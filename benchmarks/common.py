@@ -111,7 +111,6 @@ double fma_peak(long n, double *sink)
 def fma_peak() -> dict:
     """Measured double-precision FMA peak of one core (16 independent 512-bit
     FMA chains, compiled with the kernels' flags): FMAs per second."""
-    import cffi
     from runtime.build import CFLAGS, _load_or_build
     import hashlib
     name = "_bench_peak_" + hashlib.sha256((_PEAK + " ".join(CFLAGS)).encode()).hexdigest()[:12]

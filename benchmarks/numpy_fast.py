@@ -34,7 +34,7 @@ class FastNumpyModel:
 
     def __init__(self, body, hub, Nx: int, Ny: int, order: str = "hoc"):
         data = _build.equations(body.structure)
-        self.J = J = Nx * Ny
+        self.J = Nx * Ny
         effects = set(effects_of_order(order))
         values = dict(body.kernel_parameters(), R=hub.R, J_oh=hub.J_oh)
         self.groups = {}            # (dest, outs, vecs, powers) -> dense pre-contracted array

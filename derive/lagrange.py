@@ -31,7 +31,7 @@ import sympy as sp
 
 from . import effects as FX
 from . import kernels as K
-from .field import Omega, Omegadot, J_oh, Structure, q, qd, qdd, tau, xi, zeta
+from .field import Omega, Omegadot, J_oh, Structure, q, qd, qdd, xi, zeta
 
 #: Order in which index labels are sorted when records are made canonical.
 LABEL_ORDER = {"m": 0, "n": 1, "q": 2, "qd": 3, "qdd": 4}

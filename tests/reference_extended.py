@@ -36,7 +36,7 @@ def _directional(f, x, d, eps):
 def _X(r0, u, der=0):
     """x basis xi^2 T_r(2 xi - 1) and its derivatives (in xi)."""
     c = npcheb.Chebyshev.basis(r0, domain=[0, 1])
-    T0, T1, T2, T3 = c(u), c.deriv(1)(u), c.deriv(2)(u), c.deriv(3)(u)
+    T0, T1, T2 = c(u), c.deriv(1)(u), c.deriv(2)(u)
     return (u ** 2 * T0, 2 * u * T0 + u ** 2 * T1, 2 * T0 + 4 * u * T1 + u ** 2 * T2)[der]
 
 

@@ -41,7 +41,7 @@ from runtime import build
 from runtime.compare import (beam_chordwise_frequencies, beam_scene_for, compare_plate_beam,
                              equivalent_beam)
 from runtime.model import build_model, tip_shape
-from runtime.scene import Beam, load_scene
+from runtime.scene import load_scene
 from runtime.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -296,7 +296,7 @@ def test_fig5_plate_peak_is_slightly_smaller_than_the_beams(fig5):
     docs/physics.md section 4 quotes about 0.31 m for the hoc plate."""
     cmp, _, _ = fig5
     assert cmp.plate.status == cmp.beam.status == "ok"
-    (pp, tp), (pb, tb) = cmp.peak_plate, cmp.peak_beam
+    (pp, _), (pb, _) = cmp.peak_plate, cmp.peak_beam
     assert pp == pytest.approx(0.31, rel=0.05) and pb == pytest.approx(0.349, abs=0.005)
     assert 0.85 < cmp.ratio < 0.97
     # the two histories follow each other (same pulse, same mass): within 0.05 m

@@ -5,7 +5,6 @@ based on; the cost ladder states the CPU share it ran with and withholds
 speed-ups below MIN_CPU_SHARE; its progress counter counts runs."""
 from __future__ import annotations
 
-import dataclasses
 import importlib
 import json
 import os
@@ -16,7 +15,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import runtime
 from runtime.scene import load_scene, scene_from_dict
 
 S = importlib.import_module("runtime.simulate")

@@ -7,7 +7,6 @@ fault-injecting write (an ``ENOSPC`` raised by the writer, installed through
 ``sitecustomize`` in the child) or, for read-only, permission bits."""
 from __future__ import annotations
 
-import errno
 import json
 import os
 import signal
