@@ -163,6 +163,20 @@ def test_c_lowest_eigenpairs_against_the_numpy_path():
         assert np.abs(np.abs(np.einsum("gik,gik->gk", V, V_n)) - 1).max() < 1e-10
 
 
+def test_c_eigenvalues_only_are_the_eigenpairs_values_bit_for_bit():
+    """Without vectors the C solver skips the accumulation of Q and the QL
+    rotations of the vectors; the arithmetic on (d, e) is the same, so the
+    eigenvalues must be identical to the last bit, not only close."""
+    p = modal_problem(5, 7, 1.0, 2.0, 0.3)
+    g2 = (np.linspace(0.0, 16.0, 41) ** 2)[:, None, None]
+    for b0, b2 in zip(p._block0, p._block2):
+        A = b0[None] + g2 * b2[None]
+        lam, V, _ = lowest_eigenpairs(A, 8)
+        lam_only, none, _ = lowest_eigenpairs(A, 8, vectors=False)
+        assert none is None and V is not None
+        np.testing.assert_array_equal(lam_only, lam)
+
+
 def test_threaded_sweep_is_the_one_thread_sweep(monkeypatch):
     """Long sweeps split their spins over threads: the eigenpairs must be
     bit-identical to the one-thread solve, across chunk boundaries and with a

@@ -75,9 +75,10 @@ static void gram_lower(int m, const double *X, double *B)
 }
 
 /* Householder reduction of the symmetric Z (m x m, row-major) to tridiagonal
- * form: on return Z holds the orthogonal Q with Z_in = Q T Q^T, d the diagonal
- * and e[1..m-1] the subdiagonal of T (e[0] = 0). */
-static void householder_tridiagonal(int m, double *Z, double *d, double *e)
+ * form T (tred2 without the accumulation): d the diagonal and e[1..m-1] the
+ * subdiagonal of T (e[0] = 0); the reflectors stay in Z (row i: u_i over
+ * 0..i-1, column i: u_i / h_i) and h_out[i] (0: no reflection). */
+static void householder_reflectors(int m, double *Z, double *d, double *e, double *h_out)
 {
     for (int i = m - 1; i > 0; --i) {
         const int l = i - 1;
@@ -117,23 +118,38 @@ static void householder_tridiagonal(int m, double *Z, double *d, double *e)
         } else {
             e[i] = zi[l];
         }
-        d[i] = h;
+        h_out[i] = h;
     }
-    d[0] = 0.0;
+    h_out[0] = 0.0;
+    for (int i = 0; i < m; ++i) d[i] = Z[i * m + i];
     e[0] = 0.0;
-    for (int i = 0; i < m; ++i) {           /* accumulate the transformations */
+}
+
+/* Q from the reflectors householder_reflectors left in Z and h (tred2's
+ * accumulation), stored TRANSPOSED: on return Z = Q^T with Z_in = Q T Q^T, so
+ * that the QL rotations act on contiguous rows.  The diagonal d it took from
+ * Z is the one the accumulation would read (step i touches rows and columns
+ * below i only). */
+static void accumulate_q_transposed(int m, double *Z, const double *h)
+{
+    for (int i = 0; i < m; ++i) {
         const int l = i - 1;
-        if (d[i] != 0.0) {
+        if (h[i] != 0.0) {
             for (int j = 0; j <= l; ++j) {
                 double g = 0.0;
                 for (int k = 0; k <= l; ++k) g += Z[i * m + k] * Z[k * m + j];
                 for (int k = 0; k <= l; ++k) Z[k * m + j] -= g * Z[k * m + i];
             }
         }
-        d[i] = Z[i * m + i];
         Z[i * m + i] = 1.0;
         for (int j = 0; j <= l; ++j) Z[j * m + i] = Z[i * m + j] = 0.0;
     }
+    for (int i = 0; i < m; ++i)
+        for (int j = 0; j < i; ++j) {
+            const double t = Z[i * m + j];
+            Z[i * m + j] = Z[j * m + i];
+            Z[j * m + i] = t;
+        }
 }
 
 /* Implicit QL on the tridiagonal (d, e[1..m-1]); the rotations are applied to
@@ -192,16 +208,11 @@ static int implicit_ql(int m, double *d, double *e, double *W)
 
 /* All eigenpairs of the symmetric Z (m x m, row-major; overwritten): on return
  * d holds the eigenvalues (unordered) and row j of Z the unit eigenvector of
- * d[j]; e (m) is workspace.  0 on success, 1 if QL did not converge. */
-static int eigen_in_place(int m, double *Z, double *d, double *e)
+ * d[j]; e and h (m each) are workspace.  0 on success, 1 if QL did not converge. */
+static int eigen_in_place(int m, double *Z, double *d, double *e, double *h)
 {
-    householder_tridiagonal(m, Z, d, e);
-    for (int i = 0; i < m; ++i)               /* Q -> Q^T: the rotations act on rows */
-        for (int j = 0; j < i; ++j) {
-            const double t = Z[i * m + j];
-            Z[i * m + j] = Z[j * m + i];
-            Z[j * m + i] = t;
-        }
+    householder_reflectors(m, Z, d, e, h);
+    accumulate_q_transposed(m, Z, h);
     return implicit_ql(m, d, e, Z);
 }
 
@@ -209,61 +220,11 @@ static int eigen_in_place(int m, double *Z, double *d, double *e)
  * 0 on success, 1 if QL did not converge, -1 out of memory. */
 int eigen_symmetric(int m, double *Z, double *d)
 {
-    double *e = malloc(sizeof(double) * (m > 0 ? m : 1));
+    double *e = malloc(sizeof(double) * 2 * (m > 0 ? m : 1));
     if (!e) return -1;
-    const int rc = eigen_in_place(m, Z, d, e);
+    const int rc = eigen_in_place(m, Z, d, e, e + (m > 0 ? m : 1));
     free(e);
     return rc;
-}
-
-/* Householder reduction to tridiagonal form WITHOUT accumulating Q: d, e as
- * householder_tridiagonal; the reflectors stay in Z (row i: u_i over 0..i-1,
- * column i: u_i / h_i) and h[i] (0: no reflection), for apply_q. */
-static void householder_reflectors(int m, double *Z, double *d, double *e, double *h_out)
-{
-    for (int i = m - 1; i > 0; --i) {
-        const int l = i - 1;
-        double h = 0.0;
-        double *zi = Z + i * m;
-        if (l > 0) {
-            double scale = 0.0;
-            for (int k = 0; k <= l; ++k) scale += fabs(zi[k]);
-            if (scale == 0.0) {
-                e[i] = zi[l];
-            } else {
-                for (int k = 0; k <= l; ++k) {
-                    zi[k] /= scale;
-                    h += zi[k] * zi[k];
-                }
-                double f = zi[l];
-                double g = f >= 0.0 ? -sqrt(h) : sqrt(h);
-                e[i] = scale * g;
-                h -= f * g;
-                zi[l] = f - g;
-                f = 0.0;
-                for (int j = 0; j <= l; ++j) {
-                    Z[j * m + i] = zi[j] / h;
-                    g = 0.0;
-                    for (int k = 0; k <= j; ++k) g += Z[j * m + k] * zi[k];
-                    for (int k = j + 1; k <= l; ++k) g += Z[k * m + j] * zi[k];
-                    e[j] = g / h;
-                    f += e[j] * zi[j];
-                }
-                const double hh = f / (h + h);
-                for (int j = 0; j <= l; ++j) {
-                    f = zi[j];
-                    e[j] = g = e[j] - hh * f;
-                    for (int k = 0; k <= j; ++k) Z[j * m + k] -= f * e[k] + g * zi[k];
-                }
-            }
-        } else {
-            e[i] = zi[l];
-        }
-        h_out[i] = h;
-    }
-    h_out[0] = 0.0;
-    for (int i = 0; i < m; ++i) d[i] = Z[i * m + i];
-    e[0] = 0.0;
 }
 
 /* Implicit QL on several independent tridiagonals at once.  One QL rotation
@@ -390,17 +351,8 @@ int eigen_lowest_pairs(int G, int m, int k, const double *A, double *lam, double
             if (flags[g]) continue;
             lower_inverse(m, Sj, X);
             gram_lower(m, X, Sj);               /* S = A^-1 */
-            if (V) {
-                householder_tridiagonal(m, Sj, dj, ej);
-                for (int i = 0; i < m; ++i)     /* Q -> Q^T: the rotations act on rows */
-                    for (int c = 0; c < i; ++c) {
-                        const double t = Sj[i * m + c];
-                        Sj[i * m + c] = Sj[c * m + i];
-                        Sj[c * m + i] = t;
-                    }
-            } else {                            /* eigenvalues only: no Q, no rotations */
-                householder_reflectors(m, Sj, dj, ej, hh);
-            }
+            householder_reflectors(m, Sj, dj, ej, hh);
+            if (V) accumulate_q_transposed(m, Sj, hh);   /* eigenvalues only: no Q, no rotations */
             ql_start(&q[j], m, dj, ej, V ? Sj : NULL);
         }
         ql_multi(ng, m, q);
