@@ -173,6 +173,17 @@ def _scaled_float(A, d, dps: int = 40) -> np.ndarray:
     return out
 
 
+def _mass_orthonormalizers(Mx, My):
+    """The exact ``M = U^T D U`` of both separable mass factors and the float
+    transforms ``T = U^-1 D^-1/2`` that make them the identity
+    (``theta = (Tx kron Ty) y``): returns ``(Uxi, dx, Uyi, dy, Tx, Ty)``."""
+    Uxi, dx = _ldl(Mx)
+    Uyi, dy = _ldl(My)
+    Tx = _scaled_float(Uxi, [Fraction(1)] * len(Uxi)) * (1 / np.sqrt([float(v) for v in dx]))
+    Ty = _scaled_float(Uyi, [Fraction(1)] * len(Uyi)) * (1 / np.sqrt([float(v) for v in dy]))
+    return Uxi, dx, Uyi, dy, Tx, Ty
+
+
 def _as_fraction(x) -> Fraction:
     return x if isinstance(x, Fraction) else Fraction(float(x))
 
@@ -368,12 +379,7 @@ class ModalProblem(StandardPencil):
         cM, Mx, My = terms["M"][0]
         Mx = [[cM * v for v in row] for row in Mx]
         self.terms0, self.terms2, self.mass = terms[0], terms[2], (Mx, My)
-        Uxi, dx = _ldl(Mx)
-        Uyi, dy = _ldl(My)
-        self.Tx = _scaled_float([[Uxi[i][j] for j in range(self.Nx)] for i in range(self.Nx)],
-                                [Fraction(1)] * self.Nx) * (1 / np.sqrt([float(v) for v in dx]))
-        self.Ty = _scaled_float([[Uyi[i][j] for j in range(self.Ny)] for i in range(self.Ny)],
-                                [Fraction(1)] * self.Ny) * (1 / np.sqrt([float(v) for v in dy]))
+        Uxi, dx, Uyi, dy, self.Tx, self.Ty = _mass_orthonormalizers(Mx, My)
         cache = {}
 
         def transformed(A, Ui, d):

@@ -37,7 +37,8 @@ import numpy as np
 from . import build as _build
 from . import extensions as X
 from .pencil import (StandardPencil, _as_fraction, _congruence, _dimensionless_values,
-                     _exact_spin_polynomial, _factor_matrices, _ldl, _scaled_float)
+                     _exact_spin_polynomial, _factor_matrices, _mass_orthonormalizers,
+                     _scaled_float)
 
 __all__ = ["ExtendedModalProblem", "extended_problem", "damping_ratios", "DampedModes"]
 
@@ -102,12 +103,7 @@ class ExtendedModalProblem(StandardPencil):
         cM, Mx, My = terms["M"][0]
         Mx = [[cM * v for v in row] for row in Mx]
         self.terms0, self.terms2, self.mass = terms[0], terms[2], (Mx, My)
-        Uxi, dx = _ldl(Mx)
-        Uyi, dy = _ldl(My)
-        self.Tx = _scaled_float([[Uxi[i][j] for j in range(self.Nx)] for i in range(self.Nx)],
-                                [Fraction(1)] * self.Nx) * (1 / np.sqrt([float(v) for v in dx]))
-        self.Ty = _scaled_float([[Uyi[i][j] for j in range(self.Ny)] for i in range(self.Ny)],
-                                [Fraction(1)] * self.Ny) * (1 / np.sqrt([float(v) for v in dy]))
+        Uxi, dx, Uyi, dy, self.Tx, self.Ty = _mass_orthonormalizers(Mx, My)
 
         def assemble(tlist):
             out = np.zeros((self.J, self.J))

@@ -153,8 +153,16 @@ def test_frequencies_vary_continuously_with_beta():
     assert np.max(np.abs(np.diff(W, 2, axis=0))) < 0.1 * np.max(d1) + 1e-12
     chord = modal_problem(4, 4, 1.0, 0.0, 0.3).solve(g, 8).omega
     assert W[0] == pytest.approx(chord, rel=1e-12)
-    assert freqs(-37.0) == pytest.approx(freqs(37.0), rel=1e-13)
-    assert freqs(180.0 - 37.0) == pytest.approx(freqs(37.0), rel=1e-13)
+    # even in beta, and symmetric about 90 degrees: beta -> -beta leaves cos^2 and sin^2
+    # unchanged to the bit, 180 - beta to rounding (cos(143 deg) is -cos(37 deg) only to
+    # 1 ulp), so the pencils agree to rounding and the frequencies to the solver's accuracy
+    # for the lowest modes of this pencil (about 1e-12 relative).
+    assert np.array_equal(freqs(-37.0), freqs(37.0))
+    lm, lm_mirror = (linear_model(p, Hub(setting_angle=b), 4, 4, extended=True) for b in (37.0, 143.0))
+    K, K_mirror = lm.stiffness(g), lm_mirror.stiffness(g)
+    assert np.array_equal(lm.M, lm_mirror.M)
+    assert np.abs(K_mirror - K).max() <= 8 * np.finfo(float).eps * np.abs(K).max()
+    assert freqs(180.0 - 37.0) == pytest.approx(freqs(37.0), rel=1e-11)
 
 
 def test_zero_model_diverges_at_0_and_stays_bounded_at_90_degrees():
