@@ -2,10 +2,13 @@
 
 One extension module per (structure, effect set, motion): it holds the
 generated variant (``generated/<s>_<variant>.c``, or a custom effect set
-rendered from ``generated/<s>_equations.json``), the shared headers, and the
-hand-written runtime C (``runtime/csrc``: the adaptive integrator and the
-system right-hand side).  Functions of the motion a scene does not use are
-compiled out (``WITHOUT_FREE_HUB`` / ``WITHOUT_PRESCRIBED``).
+rendered from ``generated/<s>_equations.json``) and the shared headers, and
+links the hand-written runtime C (``runtime/csrc``: the adaptive integrator,
+the system right-hand side, the work quadrature, dense linear algebra).  That
+runtime C is the same for every variant, motion and mode count, so it is
+compiled once per machine into cached object files (:func:`core_objects`)
+rather than into every module.  Functions of the motion a scene does not use
+are compiled out (``WITHOUT_FREE_HUB`` / ``WITHOUT_PRESCRIBED``).
 
 Cache (``runtime.cache``: ``$ROTPLATE_CACHE`` or the platform's user cache
 folder); a module is keyed by the SHA-256 of every source text, the compile
@@ -27,6 +30,7 @@ import json
 import os
 import platform
 import shutil
+import subprocess
 import sys
 import sysconfig
 import tempfile
@@ -41,7 +45,12 @@ from .provenance import cpu_model as _cpu_model
 from .locks import FileLockTimeout, lock_timeout, locked, process_alive
 from .resources import csrc_dir, generated_dir
 
-CFLAGS = ("-O3", "-std=c99", "-fno-math-errno", "-march=native")
+# -g0 overrides the -g of Python's own flags: debug information changes no
+# instruction and is about a fifth of the compile time of a large kernel;
+# array-bounds warnings are false alarms on the empty loops of small mode counts.
+CFLAGS = ("-O3", "-std=c99", "-fno-math-errno", "-march=native", "-g0", "-Wno-array-bounds")
+#: The runtime C every variant module links (``runtime/csrc``), compiled once.
+CORE = ("ode", "linalg", "system", "work")
 MOTIONS = ("free", "prescribed")
 #: Seconds a kernel build waits for another process's build of the same module.
 LOCK_TIMEOUT = 600.0
@@ -152,8 +161,7 @@ def build(structure: str, effects: tuple[str, ...], motion: str, sizes: tuple[in
     if motion not in MOTIONS:
         raise ValueError(f"motion must be one of {MOTIONS}, not {motion!r}")
     prefix, files = _variant_sources(structure, tuple(effects))
-    for name in ("ode.h", "ode.c", "linalg.h", "linalg.c", "system.h", "system.c", "work.h", "work.c"):
-        files[name] = (csrc_dir() / name).read_text()
+    files.update(_core_sources())
     data = equations(structure)
     from derive import codegen
 
@@ -179,6 +187,91 @@ def _digest(cdef: str, glue: str, defines: list, files: dict) -> str:
             [f"{n}\0{t}" for n, t in sorted(files.items())]:
         key.update(part.encode() + b"\0")
     return key.hexdigest()[:16]
+
+
+def _core_sources() -> dict[str, str]:
+    """{file name: text} of the runtime C every variant module links (``CORE``)."""
+    return {f"{n}{ext}": (csrc_dir() / f"{n}{ext}").read_text() for n in CORE for ext in (".h", ".c")}
+
+
+def core_objects() -> list[str]:
+    """Paths of the compiled runtime C (one object file per ``CORE`` source),
+    built into the cache on first use under the same lock, stamp and atomic
+    move as the modules; keyed like them by source texts, flags, compiler
+    and CPU."""
+    files = _core_sources()
+    name = f"{MODULE_PREFIX}core_{_digest(' '.join(_compiler_command()), '', [], files)}"
+    root = cache_dir()
+    folder, stamp = root / name, root / f"{name}.json"
+    objects = [folder / f"{n}.o" for n in CORE]
+    if not _objects_valid(objects, stamp):
+        try:
+            with locked(root / f"{name}.lock", lock_timeout(LOCK_TIMEOUT)):
+                if not _objects_valid(objects, stamp):    # another process may have built them
+                    _remove_stale_builds(root)
+                    _compile_objects(name, files, folder, stamp)
+        except FileLockTimeout as e:
+            raise KernelBuildError(f"runtime objects {name}: {e}") from None
+    return [str(p) for p in objects]
+
+
+def _objects_valid(objects: list[Path], stamp: Path) -> bool:
+    try:
+        want = json.loads(stamp.read_text())["sha256"]
+        return all(p.exists() and want[p.name] == _sha256(p) for p in objects)
+    except (OSError, ValueError, KeyError, TypeError):
+        return False
+
+
+@lru_cache(maxsize=None)
+def _compiler_command() -> tuple[str, ...]:
+    """The command setuptools compiles extension sources with (compiler, Python's
+    flags, position-independent code), so the objects link into its modules."""
+    import setuptools  # noqa: F401  (provides distutils where the standard library no longer does)
+    from distutils.ccompiler import new_compiler
+    from distutils.sysconfig import customize_compiler
+
+    cc = new_compiler()
+    customize_compiler(cc)
+    return tuple(cc.compiler_so)
+
+
+def _compile_objects(name: str, files: dict, folder: Path, stamp: Path) -> None:
+    if not _compiler_available():
+        raise KernelBuildError("no C compiler found: the kernels are compiled on first use; "
+                               "install one (e.g. `apt-get install gcc`) or set CC")
+    print(f"rotplate: compiling the runtime C {name} (first use; cached in {folder.parent})", file=sys.stderr)
+    try:
+        tmpdir = tempfile.TemporaryDirectory(dir=folder.parent, prefix=f".build-{os.getpid()}-")
+    except OSError as e:
+        raise KernelBuildError(f"cannot compile in the kernel cache {folder.parent}: {e.strerror or e}") from None
+    with tmpdir as tmp:
+        tmp = Path(tmp)
+        out = tmp / "objects"
+        try:
+            out.mkdir()
+            for n, text in files.items():
+                (tmp / n).write_text(text)
+        except OSError as e:
+            raise KernelBuildError(f"cannot write kernel sources into {tmp}: {e.strerror or e}") from None
+        for n in CORE:
+            cmd = [*_compiler_command(), *CFLAGS, f"-I{tmp}", "-c", str(tmp / f"{n}.c"), "-o", str(out / f"{n}.o")]
+            run = subprocess.run(cmd, capture_output=True, text=True, check=False)
+            if run.returncode != 0:
+                tail = (run.stderr or run.stdout).strip().splitlines()[-3:]
+                raise KernelBuildError(f"compiling {n}.c failed: " + " / ".join(tail))
+        sums = {p.name: _sha256(p) for p in out.iterdir()}
+        try:
+            if folder.exists():                      # an invalid earlier build (we hold the lock)
+                shutil.rmtree(folder)
+            os.replace(out, folder)
+            stamp_tmp = stamp.with_suffix(f".json.{os.getpid()}.part")
+            stamp_tmp.write_text(json.dumps({"objects": name, "sha256": sums}))
+            os.replace(stamp_tmp, stamp)
+        except OSError as e:
+            shutil.rmtree(folder, ignore_errors=True)
+            stamp.unlink(missing_ok=True)
+            raise KernelBuildError(f"cannot store {name} in the cache {folder.parent}: {e.strerror or e}") from None
 
 
 def build_csrc(name: str, uses: tuple[str, ...] = ("linalg",)):
@@ -280,8 +373,10 @@ def _compile(modname, files, cdef, glue, defines, lib: Path, stamp: Path) -> Non
             raise KernelBuildError(f"cannot write kernel sources into {tmp}: {e.strerror or e}") from None
         ffi = cffi.FFI()
         ffi.cdef(cdef)
-        sources = [str(tmp / n) for n in sorted(files) if n.endswith(".c")]
-        ffi.set_source(modname, glue, sources=sources, include_dirs=[str(tmp)],
+        linked = {f"{n}.c" for n in CORE} if "ode.c" in files else set()
+        sources = [str(tmp / n) for n in sorted(files) if n.endswith(".c") and n not in linked]
+        objects = core_objects() if linked else []
+        ffi.set_source(modname, glue, sources=sources, include_dirs=[str(tmp)], extra_objects=objects,
                        extra_compile_args=list(CFLAGS) + defines, libraries=["m"])
         try:
             built = Path(ffi.compile(tmpdir=str(tmp), verbose=False))

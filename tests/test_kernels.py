@@ -177,6 +177,28 @@ def test_corrupted_cache_entry_is_rebuilt(tmp_path):
     assert lib.read_bytes() != good[: len(good) // 2] and len(lib.read_bytes()) == len(good)
 
 
+def test_runtime_c_is_compiled_once_and_rebuilt_when_corrupt(tmp_path, monkeypatch):
+    """The integrator and system C (runtime/csrc) is compiled once into cached
+    objects that every variant module links: two variants share one copy, a
+    second request compiles nothing, a damaged object is rebuilt."""
+    monkeypatch.setenv("ROTPLATE_CACHE", str(tmp_path))
+    monkeypatch.setattr(B, "_LOADED", {})
+    eq = runtime.build.equations("plate")["orders"]
+    B.build("plate", tuple(eq["zero"]), "free")
+    B.build("plate", tuple(eq["foac"]), "prescribed")
+    (folder,) = [p for p in tmp_path.glob("_rotplate_core_*") if p.is_dir()]
+    objects = [Path(p) for p in B.core_objects()]
+    assert sorted(p.name for p in objects) == sorted(f"{n}.o" for n in B.CORE)
+    assert all(p.parent == folder for p in objects)
+    good = objects[0].read_bytes()
+    stamp_time = (tmp_path / f"{folder.name}.json").stat().st_mtime_ns
+    B.core_objects()
+    assert (tmp_path / f"{folder.name}.json").stat().st_mtime_ns == stamp_time    # nothing rebuilt
+    objects[0].write_bytes(b"garbage")
+    assert [Path(p) for p in B.core_objects()] == objects
+    assert objects[0].read_bytes() == good                                      # rebuilt, same bytes
+
+
 def test_missing_compiler_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("ROTPLATE_CACHE", str(tmp_path))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
