@@ -26,8 +26,9 @@ def _pyproject() -> dict:
 
 
 def _clean_env(**extra) -> dict:
-    """The environment of a fresh shell: no checkout on the path, no active venv."""
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    """The environment of a fresh shell: no checkout on the path, no active venv,
+    none of the test session's settings (a user's default build)."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV", "ROTPLATE_SPECIALIZE")}
     env.update({k: str(v) for k, v in extra.items()})
     return env
 
@@ -80,7 +81,7 @@ def test_installed_package_runs_a_shipped_scene_from_any_folder(installed, tmp_p
     here = tmp_path / "checkout"
     here.mkdir()
     q = subprocess.run([PY, "-m", "runtime", "run", *args], cwd=here, capture_output=True, text=True,
-                       env=dict(os.environ, PYTHONPATH=str(ROOT)))
+                       env=_clean_env(PYTHONPATH=ROOT))
     assert q.returncode == 0, q.stderr
     assert (away / "res" / "trajectory.npz").read_bytes() == (here / "res" / "trajectory.npz").read_bytes()
 

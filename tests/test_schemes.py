@@ -99,9 +99,14 @@ def test_scheme_environment_override(monkeypatch):
     m = runtime.build_model(PLATE, HUB, 2, 2, order="hoc")
     assert m.scheme == "legendre" and not m.specialized
     monkeypatch.setenv("ROTPLATE_SCHEME", "quadrature")
-    monkeypatch.setenv("ROTPLATE_SPECIALIZE", "0")
-    m = runtime.build_model(PLATE, HUB, 2, 2, order="hoc")
+    monkeypatch.setenv("ROTPLATE_SPECIALIZE", "1")             # a user's default
+    m = runtime.build_model(PLATE, HUB, 2, 3, order="hoc")
+    assert m.scheme == "quadrature" and m.specialized
+    monkeypatch.setenv("ROTPLATE_SPECIALIZE", "0")             # the test session's (conftest.py)
+    m = runtime.build_model(PLATE, HUB, 2, 3, order="hoc")
     assert m.scheme == "quadrature" and not m.specialized
+    monkeypatch.delenv("ROTPLATE_SPECIALIZE")
+    assert runtime.build_model(PLATE, HUB, 2, 3, order="hoc").specialized
 
 
 def test_gauss_grid_is_exact_and_minimal():

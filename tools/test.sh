@@ -4,5 +4,8 @@ set -eu
 EXTRAS=test
 . "$(dirname "$0")/env.sh"
 cd "$ROOT"
+# the suite runs the size-generic kernel modules (why: tests/conftest.py); prebuild those
+ROTPLATE_SPECIALIZE=${ROTPLATE_SPECIALIZE:-0}
+export ROTPLATE_SPECIALIZE
 "$VENV/bin/python" -m runtime.prebuild        # compile the kernels once, on every core
 exec "$VENV/bin/python" -m pytest -q "$@"

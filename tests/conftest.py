@@ -1,0 +1,17 @@
+"""Policy of the test session.
+
+The suite builds models at dozens of mode counts.  Compiled for each size (the
+default for users: the sizes become compile-time constants), every one of them
+would be a separate C module, and a run from an empty kernel cache would spend
+most of its time in the compiler.  So the suite uses the size-generic module of
+each variant (``ROTPLATE_SPECIALIZE=0``, unless the caller set the variable),
+compiled once for every mode count.  What specialization changes is tested
+where it is the subject: ``tests/test_schemes.py`` compiles modules for several
+sizes of every order, motion and structure and compares them with the generic
+ones to 1e-13, and ``tests/test_packaging.py`` runs the installed package in a
+clean environment with the default, specialized, build.  ``tools/test.sh``
+prebuilds with the same setting.
+"""
+import os
+
+os.environ.setdefault("ROTPLATE_SPECIALIZE", "0")
