@@ -93,6 +93,7 @@ static void legendre_free_mass_forces(const beam_model *s, const double *q, cons
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -148,6 +149,7 @@ static void legendre_free_jacobian(const beam_model *s, const double *q, const d
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -215,6 +217,7 @@ static void legendre_prescribed_mass_forces(const beam_model *s, const double *q
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -247,6 +250,7 @@ static double legendre_hub_torque(const beam_model *s, const double *q, const do
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -283,6 +287,7 @@ static void legendre_prescribed_jacobian(const beam_model *s, const double *q, c
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -305,6 +310,7 @@ static void legendre_prescribed_jacobian(const beam_model *s, const double *q, c
 static double legendre_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -334,6 +340,7 @@ static double legendre_kinetic_energy(const beam_model *s, const double *q, cons
 static double legendre_strain_energy(const beam_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -349,6 +356,7 @@ static double legendre_strain_energy(const beam_model *s, const double *q)
 static double legendre_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -383,6 +391,7 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -432,6 +441,7 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -481,6 +491,7 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -513,6 +524,7 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -544,6 +556,7 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -566,6 +579,7 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
 static double quadrature_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -594,6 +608,7 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
 static double quadrature_strain_energy(const beam_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -612,6 +627,7 @@ static double quadrature_strain_energy(const beam_model *s, const double *q)
 static double quadrature_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;

@@ -96,6 +96,7 @@ static void legendre_free_mass_forces(const beam_model *s, const double *q, cons
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -199,6 +200,7 @@ static void legendre_free_jacobian(const beam_model *s, const double *q, const d
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -354,6 +356,7 @@ static void legendre_prescribed_mass_forces(const beam_model *s, const double *q
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -422,6 +425,7 @@ static double legendre_hub_torque(const beam_model *s, const double *q, const do
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -488,6 +492,7 @@ static void legendre_prescribed_jacobian(const beam_model *s, const double *q, c
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -560,6 +565,7 @@ static void legendre_prescribed_jacobian(const beam_model *s, const double *q, c
 static double legendre_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -617,6 +623,7 @@ static double legendre_kinetic_energy(const beam_model *s, const double *q, cons
 static double legendre_strain_energy(const beam_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -632,6 +639,7 @@ static double legendre_strain_energy(const beam_model *s, const double *q)
 static double legendre_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -690,6 +698,7 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -789,6 +798,7 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -937,6 +947,7 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1013,6 +1024,7 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1081,6 +1093,7 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1166,6 +1179,7 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
 static double quadrature_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1220,6 +1234,7 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
 static double quadrature_strain_energy(const beam_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1238,6 +1253,7 @@ static double quadrature_strain_energy(const beam_model *s, const double *q)
 static double quadrature_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;

@@ -92,6 +92,7 @@ static void legendre_free_mass_forces(const beam_model *s, const double *q, cons
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -135,6 +136,7 @@ static void legendre_free_jacobian(const beam_model *s, const double *q, const d
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -178,6 +180,7 @@ static void legendre_prescribed_mass_forces(const beam_model *s, const double *q
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -206,6 +209,7 @@ static double legendre_hub_torque(const beam_model *s, const double *q, const do
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -234,6 +238,7 @@ static void legendre_prescribed_jacobian(const beam_model *s, const double *q, c
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -252,6 +257,7 @@ static void legendre_prescribed_jacobian(const beam_model *s, const double *q, c
 static double legendre_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -277,6 +283,7 @@ static double legendre_kinetic_energy(const beam_model *s, const double *q, cons
 static double legendre_strain_energy(const beam_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -292,6 +299,7 @@ static double legendre_strain_energy(const beam_model *s, const double *q)
 static double legendre_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -322,6 +330,7 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -370,6 +379,7 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -419,6 +429,7 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -451,6 +462,7 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -482,6 +494,7 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -504,6 +517,7 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
 static double quadrature_kinetic_energy(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -531,6 +545,7 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
 static double quadrature_strain_energy(const beam_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -549,6 +564,7 @@ static double quadrature_strain_energy(const beam_model *s, const double *q)
 static double quadrature_hub_momentum(const beam_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, rhoA = s->rhoA, EI = s->EI, R = s->R, J_oh = s->J_oh;
     double *w = s->work;

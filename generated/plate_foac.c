@@ -93,6 +93,7 @@ static void legendre_free_mass_forces(const plate_model *s, const double *q, con
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -156,6 +157,7 @@ static void legendre_free_jacobian(const plate_model *s, const double *q, const 
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -231,6 +233,7 @@ static void legendre_prescribed_mass_forces(const plate_model *s, const double *
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -271,6 +274,7 @@ static double legendre_hub_torque(const plate_model *s, const double *q, const d
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -307,6 +311,7 @@ static void legendre_prescribed_jacobian(const plate_model *s, const double *q, 
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -337,6 +342,7 @@ static void legendre_prescribed_jacobian(const plate_model *s, const double *q, 
 static double legendre_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -366,6 +372,7 @@ static double legendre_kinetic_energy(const plate_model *s, const double *q, con
 static double legendre_strain_energy(const plate_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -387,6 +394,7 @@ static double legendre_strain_energy(const plate_model *s, const double *q)
 static double legendre_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -421,6 +429,7 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -470,6 +479,7 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -519,6 +529,7 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -551,6 +562,7 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -582,6 +594,7 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -604,6 +617,7 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
 static double quadrature_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -632,6 +646,7 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
 static double quadrature_strain_energy(const plate_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -650,6 +665,7 @@ static double quadrature_strain_energy(const plate_model *s, const double *q)
 static double quadrature_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;

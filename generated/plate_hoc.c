@@ -97,6 +97,7 @@ static void legendre_free_mass_forces(const plate_model *s, const double *q, con
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -220,6 +221,7 @@ static void legendre_free_jacobian(const plate_model *s, const double *q, const 
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -403,6 +405,7 @@ static void legendre_prescribed_mass_forces(const plate_model *s, const double *
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -491,6 +494,7 @@ static double legendre_hub_torque(const plate_model *s, const double *q, const d
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -557,6 +561,7 @@ static void legendre_prescribed_jacobian(const plate_model *s, const double *q, 
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -657,6 +662,7 @@ static void legendre_prescribed_jacobian(const plate_model *s, const double *q, 
 static double legendre_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -722,6 +728,7 @@ static double legendre_kinetic_energy(const plate_model *s, const double *q, con
 static double legendre_strain_energy(const plate_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -743,6 +750,7 @@ static double legendre_strain_energy(const plate_model *s, const double *q)
 static double legendre_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -801,6 +809,7 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -917,6 +926,7 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1093,6 +1103,7 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1186,6 +1197,7 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1254,6 +1266,7 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1367,6 +1380,7 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
 static double quadrature_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1433,6 +1447,7 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
 static double quadrature_strain_energy(const plate_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -1451,6 +1466,7 @@ static double quadrature_strain_energy(const plate_model *s, const double *q)
 static double quadrature_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;

@@ -92,6 +92,7 @@ static void legendre_free_mass_forces(const plate_model *s, const double *q, con
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -143,6 +144,7 @@ static void legendre_free_jacobian(const plate_model *s, const double *q, const 
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -194,6 +196,7 @@ static void legendre_prescribed_mass_forces(const plate_model *s, const double *
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -230,6 +233,7 @@ static double legendre_hub_torque(const plate_model *s, const double *q, const d
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -258,6 +262,7 @@ static void legendre_prescribed_jacobian(const plate_model *s, const double *q, 
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -284,6 +289,7 @@ static void legendre_prescribed_jacobian(const plate_model *s, const double *q, 
 static double legendre_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -309,6 +315,7 @@ static double legendre_kinetic_energy(const plate_model *s, const double *q, con
 static double legendre_strain_energy(const plate_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -330,6 +337,7 @@ static double legendre_strain_energy(const plate_model *s, const double *q)
 static double legendre_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -360,6 +368,7 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
                                    double Omega, double tau, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)tau;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -408,6 +417,7 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
                                 double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -457,6 +467,7 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
                                          double Omega, double Omegadot, double *M, double *Q)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -489,6 +500,7 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
                                const double *qdd, double Omega, double Omegadot)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)qdd; (void)Omega; (void)Omegadot;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -520,6 +532,7 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
                                       double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega; (void)Omegadot; (void)qdd;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -542,6 +555,7 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
 static double quadrature_kinetic_energy(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -569,6 +583,7 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
 static double quadrature_strain_energy(const plate_model *s, const double *q)
 {
     const int J = NJ;
+    (void)J;
     (void)q;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
@@ -587,6 +602,7 @@ static double quadrature_strain_energy(const plate_model *s, const double *q)
 static double quadrature_hub_momentum(const plate_model *s, const double *q, const double *qd, double Omega)
 {
     const int J = NJ;
+    (void)J;
     (void)q; (void)qd; (void)Omega;
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     double *w = s->work;
