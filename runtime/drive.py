@@ -9,7 +9,6 @@ not-a-knot) and held at their end values outside the table.
 from __future__ import annotations
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from .scene import Motion
 
@@ -34,6 +33,7 @@ class Drive:
         for i, p in enumerate(params):
             s.p[i] = float(p)
         if m.type.endswith("_table"):
+            from scipy.interpolate import CubicSpline   # a second of import time: only for tables
             x = np.asarray(m.table_t, dtype=float)
             spline = CubicSpline(x, np.asarray(m.table_values, dtype=float))
             c = np.ascontiguousarray(spline.c, dtype=float)       # (4, n-1)
