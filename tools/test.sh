@@ -8,4 +8,5 @@ cd "$ROOT"
 ROTPLATE_SPECIALIZE=${ROTPLATE_SPECIALIZE:-0}
 export ROTPLATE_SPECIALIZE
 "$VENV/bin/python" -m runtime.prebuild        # compile the kernels once, on every core
-exec "$VENV/bin/python" -m pytest -q "$@"
+# one pytest worker per usable core; a test module stays on one worker (its fixtures are built once)
+exec "$VENV/bin/python" -m pytest -q -n "${ROTPLATE_TEST_WORKERS:-auto}" --dist loadscope "$@"
