@@ -53,6 +53,10 @@ VARIANTS = (("plate", "hoc", "free"), ("beam", "foac", "prescribed"), ("beam", "
             ("beam", "hoc", "free"), ("beam", "hoc", "prescribed"))
 
 
+#: the module fixtures below are built once: these tests share one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_beam")
+
+
 @pytest.fixture(scope="module", autouse=True)
 def _kernels():
     """Compile (first use only) this module's kernels on both cores: half in a helper

@@ -38,6 +38,10 @@ LADDER = C.Ladder(orders=("foac", "hoc"), methods=("dop853", "dopri5"), rtols=(1
 TOL = 0.05
 
 
+#: the module fixtures below are built once: these tests share one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_cost")
+
+
 @pytest.fixture(scope="module")
 def scene():
     return _short("torque60_hoc.toml", 0.5, 101)

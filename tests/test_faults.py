@@ -21,7 +21,11 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-TINY = ["--set", "modes.Nx=2", "--set", "modes.Ny=2", "--set", "time.t_end=0.05", "--quiet"]
+#: a run of a few milliseconds; no figures (drawing them is most of a tiny run's time) except
+#: where a test needs the whole file set
+TINY = ["--set", "modes.Nx=2", "--set", "modes.Ny=2", "--set", "time.t_end=0.05", "--set", "output.plots=false",
+        "--quiet"]
+PLOTS = ["--set", "output.plots=true"]
 #: an effect set that is no model order: its kernel is rendered and compiled on first use
 CUSTOM = ('model.effects=["hub_inertia", "rigid_body_inertia", "deflection_inertia", "rigid_elastic_coupling", '
           '"bending_stiffness", "centrifugal_stiffening"]')
@@ -386,7 +390,7 @@ def test_signal_while_computing_the_energies_keeps_what_was_done(tmp_path, injec
 
 def test_signal_while_writing_completes_the_set(tmp_path, inject):
     out = tmp_path / "r"
-    proc = _start("run", "scenes/torque5_hoc.toml", *TINY, "--out", str(out), inject=inject,
+    proc = _start("run", "scenes/torque5_hoc.toml", *TINY, *PLOTS, "--out", str(out), inject=inject,
                   ROTPLATE_TEST_SLOW_WRITE=0.3)
     for line in proc.stdout:
         if line.startswith("writing summary.json"):

@@ -33,6 +33,10 @@ def _clean_env(**extra) -> dict:
     return env
 
 
+#: the module fixtures below are built once: these tests share one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_packaging")
+
+
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """A wheel built from this checkout, installed (without extras) into a fresh venv."""

@@ -28,6 +28,10 @@ def _cli(*args, cwd=ROOT):
                           env=dict(os.environ, PYTHONPATH=str(ROOT)))
 
 
+#: the module fixtures below are built once: these tests share one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_paper")
+
+
 @pytest.fixture(scope="module")
 def report():
     return P.paper_report(quick=True, jobs=2)

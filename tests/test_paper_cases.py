@@ -22,6 +22,10 @@ def _run(name, **integrator):
     return simulate(scene)
 
 
+#: the module fixtures below are built once: these tests share one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_paper_cases")
+
+
 @pytest.fixture(scope="module")
 def spinup():
     return {o: _run(f"spinup_{o}") for o in ("zero", "foac", "hoc")}

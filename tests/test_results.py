@@ -33,6 +33,10 @@ def _small(name="torque5_hoc.toml", **more):
     return load_scene(ROOT / "scenes" / name, changes={**SMALL, **more})
 
 
+#: the module fixtures below are built once: these tests share one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_results")
+
+
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("run") / "res"

@@ -61,6 +61,10 @@ def _cli(*args, cwd=ROOT, timeout=600):
                           env=dict(os.environ, PYTHONPATH=str(ROOT)), timeout=timeout)
 
 
+#: the module fixtures below are built once: these tests share one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_sweep")
+
+
 @pytest.fixture(scope="module")
 def client():
     """A real dask.distributed LocalCluster with two worker processes (one failure allowed)."""

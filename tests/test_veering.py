@@ -30,6 +30,10 @@ PAPER = {  # modes: (class, gamma the paper names)
 }
 
 
+#: the module fixtures below are built once: these tests share one pytest-xdist worker
+pytestmark = pytest.mark.xdist_group("test_veering")
+
+
 @pytest.fixture(scope="module")
 def fig6():
     return modal(load_scene(REPO / "scenes" / "fig6_veering.toml"))

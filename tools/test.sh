@@ -8,5 +8,6 @@ cd "$ROOT"
 ROTPLATE_SPECIALIZE=${ROTPLATE_SPECIALIZE:-0}
 export ROTPLATE_SPECIALIZE
 "$VENV/bin/python" -m runtime.prebuild        # compile the kernels once, on every core
-# one pytest worker per usable core; a test module stays on one worker (its fixtures are built once)
-exec "$VENV/bin/python" -m pytest -q -n "${ROTPLATE_TEST_WORKERS:-auto}" --dist loadscope "$@"
+# one pytest worker per usable core; tests are dealt out one by one, except modules whose
+# expensive fixtures are built once (marked xdist_group), which stay on one worker
+exec "$VENV/bin/python" -m pytest -q -n "${ROTPLATE_TEST_WORKERS:-auto}" --dist loadgroup "$@"
