@@ -221,6 +221,16 @@ def markdown(res: dict) -> str:
             f"Measured FMA peak of one core: **{peak / 1e9:.1f} GFMA/s** "
             f"({res['peak']['note']}). Operation counts are the FMAs of the generated code "
             "(the cost terms codegen emits per scheme and function, `generated/<variant>.json`).", ""]
+    muladd = res["peak"].get("muladd_per_s")
+    if muladd:
+        contracted = muladd > 0.75 * peak
+        out += [f"The same multiply-adds written as the kernels write them (`a * x + y`) and compiled with the "
+                f"kernels' flags run at **{muladd / 1e9:.1f} G/s**, {100 * muladd / peak:.0f} % of the FMA peak: "
+                + ("the kernels lose nothing here by how their multiply-adds are compiled." if contracted else
+                   "the flags keep multiplies and adds separate (GCC contracts `a * b + c` into an FMA only "
+                   "outside ISO C mode or with `-ffp-contract=fast`, and the kernels are built with `-std=c99`), "
+                   f"so a kernel can reach at most about {100 * muladd / peak:.0f} % of the FMA peak with these "
+                   "flags. Allowing contraction is the next step to measure; it changes results in the last bits."), ""]
     frows = []
     for c in res["cases"]:
         t = {k: v["median"] for k, v in c["times"].items()}

@@ -3,13 +3,23 @@ scheduling + result-writing overhead per point against the same points computed
 and written one after the other in one process (the work a sweep distributes).
 
 Points: the paper's torque pulse (hoc, 3 x 4 modes, T_END s simulated, about 1 s
-each here) at 32 torque amplitudes.  Both clusters are started before the
-clock runs (their start-up is reported separately); every measurement writes
-into a fresh folder, so each sweep computes all of its points.
+each) at 32 torque amplitudes.  Both clusters are started before the clock runs
+(their start-up is reported separately); every measurement writes into a fresh
+folder, so each sweep computes all of its points.
+
+The ceiling a scheduler cannot beat is measured in the same run: two
+independent processes, each computing and writing a fixed half of the points
+(no scheduler, no result transport), against one process doing all of them.
+On a VM whose two cores are not two whole physical cores that ceiling is below
+2x, and the Dask speed-up is read against it.  The contenders run in
+interleaved rounds (medians), and the CPU steal of the run is reported.
 """
 from __future__ import annotations
 
+import concurrent.futures
+import multiprocessing
 import shutil
+import statistics
 import tempfile
 import time
 from pathlib import Path
@@ -21,6 +31,7 @@ import runtime  # noqa: F401  (pins BLAS threads)
 N_POINTS = 32
 #: simulated time of a point [s]: about one second of work each on the project machine
 T_END = 20.0
+ROUNDS = 3
 
 
 def _sweep_scene():
@@ -32,14 +43,42 @@ def _sweep_scene():
     return sweep_from_dict(d, changes={"time.t_end": T_END, "output.plots": False})
 
 
-def _direct(sw, out: Path) -> float:
-    """The same points computed and written one after the other, in this process."""
+def _compute_and_write(points, out: Path) -> float:
+    """Points computed and written one after the other, in this process: wall seconds."""
     from runtime.output import result_files, write_files
     from runtime.simulate import simulate
     t0 = time.perf_counter()
-    for p in sw.points:
+    for p in points:
         res = simulate(p.scene)
         write_files(result_files(res, csv=False, plots=False), out / p.id)
+    return time.perf_counter() - t0
+
+
+def _pool_task(points, out: str) -> float:
+    return _compute_and_write(points, Path(out))
+
+
+def _pool_warm(point) -> None:
+    """Imports done and the point's kernel loaded before the clock runs."""
+    out = tempfile.mkdtemp(prefix="rotplate-bench-warm-")
+    try:
+        _pool_task([point], out)
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def _pool(n: int, point):
+    pool = concurrent.futures.ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn"),
+                                                  initializer=_pool_warm, initargs=(point,))
+    list(pool.map(time.sleep, [0.2] * n))              # every worker started and warm
+    return pool
+
+
+def _independent(pool, points, n: int, out: Path) -> float:
+    """n processes, each with a fixed share of the points: wall seconds until all are written."""
+    shares = [points[k::n] for k in range(n)]
+    t0 = time.perf_counter()
+    list(pool.map(_pool_task, shares, [str(out / f"share{k}") for k in range(n)]))
     return time.perf_counter() - t0
 
 
@@ -63,46 +102,75 @@ def _timed_sweep(sw, client, out: Path) -> float:
     return time.perf_counter() - t0
 
 
-def run() -> str:
+def run() -> dict:
     import os
+    from runtime.cost_report import _cpu_ticks, _steal
     sw = _sweep_scene()
     tmp = Path(tempfile.mkdtemp(prefix="rotplate-bench-sweep-"))
+    times = {k: [] for k in ("direct", "pool1", "pool2", "dask1", "dask2")}
     try:
-        _direct(sw, tmp / "warm")                      # kernels compiled, caches warm
-        t_direct = _direct(sw, tmp / "direct")
+        _compute_and_write(sw.points, tmp / "warm")    # kernels compiled, caches warm
+        pools = {1: _pool(1, sw.points[0]), 2: _pool(2, sw.points[0])}
         c1, k1, start1 = _client(1)
         c2, k2, start2 = _client(2)
         try:
             _timed_sweep(sw, c1, tmp / "warm1")        # workers warm (imports, kernels loaded)
             _timed_sweep(sw, c2, tmp / "warm2")
-            t1 = _timed_sweep(sw, c1, tmp / "one")
-            t2 = _timed_sweep(sw, c2, tmp / "two")
+            ticks = _cpu_ticks()
+            for r in range(ROUNDS):
+                d = tmp / f"round{r}"
+                times["direct"].append(_compute_and_write(sw.points, d / "direct"))
+                times["dask1"].append(_timed_sweep(sw, c1, d / "dask1"))
+                times["pool1"].append(_independent(pools[1], sw.points, 1, d / "pool1"))
+                times["dask2"].append(_timed_sweep(sw, c2, d / "dask2"))
+                times["pool2"].append(_independent(pools[2], sw.points, 2, d / "pool2"))
+            steal = _steal(ticks, _cpu_ticks())
         finally:
             for c, k in ((c1, k1), (c2, k2)):
                 c.close()
                 k.close()
+            for pool in pools.values():
+                pool.shutdown()
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    per_point = t_direct / N_POINTS
-    overhead = (t1 - t_direct) / N_POINTS
     try:
         load = os.getloadavg()[0]
     except OSError:
         load = float("nan")
+    return {"machine": machine(), "n_points": N_POINTS, "t_end": T_END, "rounds": ROUNDS, "times": times,
+            "median": {k: statistics.median(v) for k, v in times.items()}, "startup": {"1": start1, "2": start2},
+            "steal": steal, "load_after": load}
+
+
+def markdown(res: dict) -> str:
+    m, n = res["median"], res["n_points"]
+    per_point = m["direct"] / n
+    overhead = (m["dask1"] - m["direct"]) / n
+    ceiling = m["pool1"] / m["pool2"]
+    speedup = m["dask1"] / m["dask2"]
     rows = [["points computed and written one after the other, in one process (the work itself)",
-             f"{t_direct:.2f}", f"{per_point:.3f}", ""],
-            ["sweep on a 1-worker Dask cluster", f"{t1:.2f}", f"{t1 / N_POINTS:.3f}", f"{t_direct / t1:.2f}x"],
-            ["sweep on a 2-worker Dask cluster", f"{t2:.2f}", f"{t2 / N_POINTS:.3f}", f"{t_direct / t2:.2f}x"]]
+             f"{m['direct']:.2f}", f"{per_point:.3f}", ""],
+            ["1 worker process, all points as one task (no scheduler)", f"{m['pool1']:.2f}",
+             f"{m['pool1'] / n:.3f}", f"{m['direct'] / m['pool1']:.2f}x"],
+            ["2 independent worker processes, a fixed half of the points each (no scheduler)",
+             f"{m['pool2']:.2f}", f"{m['pool2'] / n:.3f}", f"{m['direct'] / m['pool2']:.2f}x"],
+            ["sweep on a 1-worker Dask cluster", f"{m['dask1']:.2f}", f"{m['dask1'] / n:.3f}",
+             f"{m['direct'] / m['dask1']:.2f}x"],
+            ["sweep on a 2-worker Dask cluster", f"{m['dask2']:.2f}", f"{m['dask2'] / n:.3f}",
+             f"{m['direct'] / m['dask2']:.2f}x"]]
     out = ["## Sweeps on Dask", "",
-           f"Machine: {machine()}.  {N_POINTS} points of the torque pulse (hoc, 3 x 4 modes, {T_END:g} s simulated), "
-           f"load average {load:.2f} after the run.  Cluster start-up (not in the times): 1 worker "
-           f"{start1:.1f} s, 2 workers {start2:.1f} s.", "",
+           f"Machine: {res['machine']}.  {n} points of the torque pulse (hoc, 3 x 4 modes, {res['t_end']:g} s "
+           f"simulated); wall time, median of {res['rounds']} interleaved rounds; CPU steal during the rounds "
+           f"{100 * res['steal']:.1f} %, load average {res['load_after']:.2f} after the run.  Cluster start-up "
+           f"(not in the times): 1 worker {res['startup']['1']:.1f} s, 2 workers {res['startup']['2']:.1f} s.", "",
            table(["how", "wall [s]", "per point [s]", "speed-up over the direct loop"], rows), "",
-           f"- 2 workers against 1: **{t1 / t2:.2f}x** (target >= 1.8x).",
+           f"- 2 Dask workers against 1: **{speedup:.2f}x** (target >= 1.8x).",
+           f"- the ceiling on this machine, two independent processes against one: **{ceiling:.2f}x**; the "
+           f"2-worker sweep reaches {100 * speedup / ceiling:.0f} % of it.",
            f"- scheduling + result-writing overhead of the sweep: **{overhead * 1e3:.1f} ms per point**, "
            f"{overhead / per_point:.1%} of a {per_point:.2f} s point (target <= 5 %).", ""]
     return "\n".join(out)
 
 
 if __name__ == "__main__":
-    print(run())
+    print(markdown(run()))

@@ -89,36 +89,109 @@ def process_time(fn, number: int = 1) -> float:
 
 
 _PEAK = r"""
+#include <string.h>
 #include <time.h>
-typedef double v8 __attribute__((vector_size(64)));
+
+/* The widest FMA instruction this compiler targets here, and enough
+   independent chains to cover its latency on two FMA ports without spilling
+   registers (16 vector registers below AVX-512, 32 with it). */
+#if defined(__AVX512F__)
+#include <immintrin.h>
+typedef __m512d vec;
+#define W 8
+#define NCH 16
+#define SET1 _mm512_set1_pd
+#define FMA _mm512_fmadd_pd
+#elif defined(__AVX__) && defined(__FMA__)
+#include <immintrin.h>
+typedef __m256d vec;
+#define W 4
+#define NCH 10
+#define SET1 _mm256_set1_pd
+#define FMA _mm256_fmadd_pd
+#else
+typedef double vec;
+#define W 1
+#define NCH 8
+#define SET1(v) (v)
+#define FMA(a, b, c) ((a) * (b) + (c))
+#endif
+
+/* The same arithmetic written as the generated kernels write it (a * x + y),
+   compiled with the kernels' flags: whether it becomes FMAs is their choice. */
+typedef double vplain __attribute__((vector_size(8 * W)));
+
+static double seconds(struct timespec t0, struct timespec t1)
+{
+    return (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+}
+
+int fma_width(void) { return W; }
+int fma_chains(void) { return NCH; }
+
 double fma_peak(long n, double *sink)
 {
-    v8 a[16], x = {1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0}, y = {1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9};
-    for (int i = 0; i < 16; ++i) a[i] = x * (double)(i + 1);
+    vec a[NCH], x = SET1(1.0), y = SET1(1e-9);
+    for (int i = 0; i < NCH; ++i) a[i] = SET1((double)(i + 1));
     struct timespec t0, t1;
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
     for (long k = 0; k < n; ++k)
-        for (int i = 0; i < 16; ++i) a[i] = a[i] * x + y;
+        for (int i = 0; i < NCH; ++i) a[i] = FMA(a[i], x, y);
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
-    v8 s = a[0];
-    for (int i = 1; i < 16; ++i) s += a[i];
-    for (int i = 0; i < 8; ++i) sink[i] = s[i];
-    return (double)(t1.tv_sec - t0.tv_sec) + 1e-9 * (double)(t1.tv_nsec - t0.tv_nsec);
+    double s = 0.0, lane[W];
+    for (int i = 0; i < NCH; ++i) {
+        memcpy(lane, &a[i], sizeof lane);
+        for (int l = 0; l < W; ++l) s += lane[l];
+    }
+    *sink = s;
+    return seconds(t0, t1);
 }
+
+double muladd_peak(long n, double *sink)
+{
+    vplain a[NCH], x, y;
+    for (int l = 0; l < W; ++l) { x[l] = 1.0; y[l] = 1e-9; }
+    for (int i = 0; i < NCH; ++i) a[i] = x * (double)(i + 1);
+    struct timespec t0, t1;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t0);
+    for (long k = 0; k < n; ++k)
+        for (int i = 0; i < NCH; ++i) a[i] = a[i] * x + y;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t1);
+    double s = 0.0;
+    for (int i = 0; i < NCH; ++i)
+        for (int l = 0; l < W; ++l) s += a[i][l];
+    *sink = s;
+    return seconds(t0, t1);
+}
+"""
+
+_PEAK_CDEF = """
+int fma_width(void);
+int fma_chains(void);
+double fma_peak(long n, double *sink);
+double muladd_peak(long n, double *sink);
 """
 
 
 def fma_peak() -> dict:
-    """Measured double-precision FMA peak of one core (16 independent 512-bit
-    FMA chains, compiled with the kernels' flags): FMAs per second."""
+    """Measured double-precision FMA peak of one core: the widest FMA
+    instruction the kernels' flags target (AVX-512, AVX2 or scalar), in enough
+    independent chains to hide its latency; plus the rate of the same
+    ``a * x + y`` written as plain C and compiled with the kernels' flags,
+    which is an FMA only when those flags let the compiler contract it.
+    Rates in (multiply-add pairs) per second, best of 5."""
     from runtime.build import CFLAGS, _load_or_build
     import hashlib
     name = "_bench_peak_" + hashlib.sha256((_PEAK + " ".join(CFLAGS)).encode()).hexdigest()[:12]
-    mod = _load_or_build(name, {}, "double fma_peak(long n, double *sink);", _PEAK, [])
-    sink = mod.ffi.new("double[8]")
-    n = 20_000_000
-    best = min(mod.lib.fma_peak(n, sink) for _ in range(5))
-    return {"fma_per_s": n * 16 * 8 / best, "note": "16 independent chains of 8-wide FMAs, best of 5"}
+    mod = _load_or_build(name, {}, _PEAK_CDEF, _PEAK, [])
+    sink = mod.ffi.new("double[1]")
+    width, chains = mod.lib.fma_width(), mod.lib.fma_chains()
+    n = 160_000_000 // (width * chains)
+    per_call = n * width * chains
+    fma = min(mod.lib.fma_peak(n, sink) for _ in range(5))
+    plain = min(mod.lib.muladd_peak(n, sink) for _ in range(5))
+    return {"fma_per_s": per_call / fma, "muladd_per_s": per_call / plain, "width": width, "chains": chains,
+            "note": f"{chains} independent chains of {width}-wide FMA instructions, best of 5"}
 
 
 def table(header, rows) -> str:
