@@ -40,7 +40,6 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import save_figure
 from .scene import Beam, Hub, Modes, Plate, Scene, body_effects
 from .simulate import Result, simulate
 
@@ -291,55 +290,52 @@ FLAPWISE_DELTA0 = {
 
 
 def write_doc_figures(out_dir="docs/figures", scenes_dir="scenes") -> list[Path]:
-    """beam_fig5.png (mu = 0.3), beam_fig5_mu0.png, beam_kane.png, beam_modal.png."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    """beam_fig5.png (mu = 0.3), beam_fig5_mu0.png, beam_kane.png, beam_modal.png,
+    in the house style of :mod:`runtime.figures` (page width, 300 dpi)."""
+    from .figures import PAGE, figure_bytes, new_figure, style
+    from .files import write_bytes
     from .scene import load_scene
 
     out, sc = Path(out_dir), Path(scenes_dir)
     paths = []
     plate_scene, beam_scene = load_scene(sc / "fig5_plate.toml"), load_scene(sc / "fig5_beam.toml")
     cmp = compare_plate_beam(plate_scene, beam_scene, out / "beam_fig5.png",
-                             title="Fig. 5: hoc plate (mu = 0.3) vs hoc beam, tau0 = 60 N m")
+                             title="Fig. 5: plate (mu = 0.3) vs beam, 60 N m")
     paths.append(cmp.png)
     p0 = plate_scene.replace({"plate.mu": 0.0})
     cmp0 = compare_plate_beam(p0, beam_scene, out / "beam_fig5_mu0.png",
-                              title="plate with mu = 0 vs the same beam: equal responses")
+                              title="plate with mu = 0 vs the same beam")
     paths.append(cmp0.png)
 
-    fig, ax = plt.subplots(figsize=(7, 3.8), layout="constrained")
-    for order, style in (("zero", ":"), ("foac", "-"), ("hoc", "--")):
-        r = simulate(load_scene(sc / f"beam_kane_{order}.toml"))
-        label = f"{order}" + (f" ({r.status} at t = {r.t_stop:.2f} s)" if r.status != "ok" else
-                              f" (peak {r.peak_tip[0]:.4f} m at {r.peak_tip[1]:.2f} s)")
-        ax.plot(r.t, r.tip, style, label=label)
-    ax.set(xlabel="t [s]", ylabel="tip deflection w(L) [m] (> 0: lags the rotation)",
-           ylim=(-0.2, 1.0), title="Kane et al. 1987 spin-up: L = 10 m, Omega_s = 6 rad/s, T = 15 s")
-    ax.legend(fontsize=8)
-    ax.grid(alpha=0.3)
-    paths.append(save_figure(fig, out / "beam_kane.png", dpi=120))
-    plt.close(fig)
+    with style():
+        fig, ax = new_figure(PAGE, 3.0)
+        for order, line in (("zero", ":"), ("foac", "-"), ("hoc", "--")):
+            r = simulate(load_scene(sc / f"beam_kane_{order}.toml"))
+            label = f"{order}" + (f" ({r.status} at t = {r.t_stop:.2f} s)" if r.status != "ok" else
+                                  f" (peak {r.peak_tip[0]:.4f} m at {r.peak_tip[1]:.2f} s)")
+            ax.plot(r.t, r.tip, line, label=label)
+        ax.set(xlabel="t [s]", ylabel="tip deflection w(L) [m]\n(> 0: lags the rotation)",
+               ylim=(-0.2, 1.0), title="Kane et al. 1987 spin-up: L = 10 m, Omega_s = 6 rad/s, T = 15 s")
+        ax.legend()
+    paths.append(write_bytes(out / "beam_kane.png", figure_bytes(fig, "png")))
 
     gam = np.linspace(0.0, 12.0, 49)
-    fig, axes = plt.subplots(1, 3, figsize=(10, 3.8), layout="constrained")
     g_ref = np.array(sorted(FLAPWISE_DELTA0))
-    for i, ax in enumerate(axes):
-        for delta, style in ((0.0, "-"), (1.0, "--")):
-            w = beam_chordwise_frequencies(gam, delta)
-            ax.plot(gam, w[:, i], style, color=f"C{int(delta)}", label=f"this model, delta = {delta:g}")
-        flap = np.array([FLAPWISE_DELTA0[g][i] for g in g_ref])
-        ax.plot(g_ref, np.sqrt(flap ** 2 - g_ref ** 2), "kx", ms=5,
-                label="published, delta = 0\n(flapwise^2 - gamma^2)")
-        if i == 0:
-            ax.plot(gam, gam, "k:", lw=0.8, label="omega = gamma (1/rev)")
-        ax.set(xlabel="gamma = Omega T*", title=f"chordwise mode {i + 1}")
-        ax.grid(alpha=0.3)
-    axes[0].set(ylabel="omega = nu T*", ylim=(0, 17))
-    axes[0].legend(fontsize=7)
-    paths.append(save_figure(fig, out / "beam_modal.png", dpi=120))
-    plt.close(fig)
+    with style():
+        fig, axes = new_figure(PAGE, 2.9, 1, 3)
+        for i, ax in enumerate(axes):
+            for delta, line in ((0.0, "-"), (1.0, "--")):
+                w = beam_chordwise_frequencies(gam, delta)
+                ax.plot(gam, w[:, i], line, color=f"C{int(delta)}", label=f"this model, delta = {delta:g}")
+            flap = np.array([FLAPWISE_DELTA0[g][i] for g in g_ref])
+            ax.plot(g_ref, np.sqrt(flap ** 2 - g_ref ** 2), "kx",
+                    label="published, delta = 0\n(flapwise$^2$ - gamma$^2$)")
+            if i == 0:
+                ax.plot(gam, gam, "k:", lw=0.8, label="omega = gamma (1/rev)")
+            ax.set(xlabel="gamma = Omega T*", title=f"chordwise mode {i + 1}")
+        axes[0].set(ylabel="omega = nu T*", ylim=(0, 17))
+        axes[0].legend(fontsize=6)
+    paths.append(write_bytes(out / "beam_modal.png", figure_bytes(fig, "png")))
     return paths
 
 

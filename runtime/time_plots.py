@@ -94,7 +94,8 @@ def tip_figure(results, labels=None, title: str | None = None, difference: bool 
             _mark_end(ax, res, line, ylim)
         where = " / ".join(sorted({tip_label(r.scene) for r in results}, reverse=True)) if len(kinds) > 1 \
             else tip_label(results[0].scene)
-        ax.set_ylabel(f"tip deflection {where} [m]")
+        # two structures: where each tip is read goes on its own line (one line overflows a column)
+        ax.set_ylabel(f"tip deflection [m]\n{where}" if len(kinds) > 1 else f"tip deflection {where} [m]")
         if ylim is not None:
             ax.set_ylim(*ylim)
         if title:
