@@ -23,6 +23,7 @@ process are removed by the next build.
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -236,22 +237,40 @@ def _compiler_command() -> tuple[str, ...]:
     return tuple(cc.compiler_so)
 
 
-def _compile_objects(name: str, files: dict, folder: Path, stamp: Path) -> None:
+@contextlib.contextmanager
+def _build_folder(what: str, cache: Path, files: dict):
+    """A private build folder in the kernel cache holding ``files`` (name -> text),
+    removed afterwards; says on stderr that ``what`` is being compiled."""
     if not _compiler_available():
         raise KernelBuildError("no C compiler found: the kernels are compiled on first use; "
                                "install one (e.g. `apt-get install gcc`) or set CC")
-    print(f"rotplate: compiling the runtime C {name} (first use; cached in {folder.parent})", file=sys.stderr)
+    print(f"rotplate: compiling {what} (first use; cached in {cache})", file=sys.stderr)
     try:
-        tmpdir = tempfile.TemporaryDirectory(dir=folder.parent, prefix=f".build-{os.getpid()}-")
+        tmpdir = tempfile.TemporaryDirectory(dir=cache, prefix=f".build-{os.getpid()}-")
     except OSError as e:
-        raise KernelBuildError(f"cannot compile in the kernel cache {folder.parent}: {e.strerror or e}") from None
+        raise KernelBuildError(f"cannot compile in the kernel cache {cache}: {e.strerror or e}") from None
     with tmpdir as tmp:
         tmp = Path(tmp)
+        try:
+            for name, text in files.items():
+                (tmp / name).write_text(text)
+        except OSError as e:
+            raise KernelBuildError(f"cannot write kernel sources into {tmp}: {e.strerror or e}") from None
+        yield tmp
+
+
+def _write_stamp(stamp: Path, record: dict) -> None:
+    """The cache entry's stamp, replaced atomically (its presence means the entry is whole)."""
+    part = stamp.with_suffix(f".json.{os.getpid()}.part")
+    part.write_text(json.dumps(record))
+    os.replace(part, stamp)
+
+
+def _compile_objects(name: str, files: dict, folder: Path, stamp: Path) -> None:
+    with _build_folder(f"the runtime C {name}", folder.parent, files) as tmp:
         out = tmp / "objects"
         try:
             out.mkdir()
-            for n, text in files.items():
-                (tmp / n).write_text(text)
         except OSError as e:
             raise KernelBuildError(f"cannot write kernel sources into {tmp}: {e.strerror or e}") from None
         for n in CORE:
@@ -265,9 +284,7 @@ def _compile_objects(name: str, files: dict, folder: Path, stamp: Path) -> None:
             if folder.exists():                      # an invalid earlier build (we hold the lock)
                 shutil.rmtree(folder)
             os.replace(out, folder)
-            stamp_tmp = stamp.with_suffix(f".json.{os.getpid()}.part")
-            stamp_tmp.write_text(json.dumps({"objects": name, "sha256": sums}))
-            os.replace(stamp_tmp, stamp)
+            _write_stamp(stamp, {"objects": name, "sha256": sums})
         except OSError as e:
             shutil.rmtree(folder, ignore_errors=True)
             stamp.unlink(missing_ok=True)
@@ -356,21 +373,7 @@ def _remove_stale_builds(root: Path) -> None:
 
 
 def _compile(modname, files, cdef, glue, defines, lib: Path, stamp: Path) -> None:
-    if not _compiler_available():
-        raise KernelBuildError("no C compiler found: the kernels are compiled on first use; "
-                               "install one (e.g. `apt-get install gcc`) or set CC")
-    print(f"rotplate: compiling kernel {modname} (first use; cached in {lib.parent})", file=sys.stderr)
-    try:
-        tmpdir = tempfile.TemporaryDirectory(dir=lib.parent, prefix=f".build-{os.getpid()}-")
-    except OSError as e:
-        raise KernelBuildError(f"cannot compile in the kernel cache {lib.parent}: {e.strerror or e}") from None
-    with tmpdir as tmp:
-        tmp = Path(tmp)
-        try:
-            for name, text in files.items():
-                (tmp / name).write_text(text)
-        except OSError as e:
-            raise KernelBuildError(f"cannot write kernel sources into {tmp}: {e.strerror or e}") from None
+    with _build_folder(f"kernel {modname}", lib.parent, files) as tmp:
         ffi = cffi.FFI()
         ffi.cdef(cdef)
         linked = {f"{n}.c" for n in CORE} if "ode.c" in files else set()
@@ -386,9 +389,7 @@ def _compile(modname, files, cdef, glue, defines, lib: Path, stamp: Path) -> Non
             part = lib.with_suffix(lib.suffix + f".{os.getpid()}.part")
             shutil.copyfile(built, part)
             os.replace(part, lib)
-            stamp_tmp = stamp.with_suffix(f".json.{os.getpid()}.part")
-            stamp_tmp.write_text(json.dumps({"module": modname, "sha256": _sha256(lib)}))
-            os.replace(stamp_tmp, stamp)
+            _write_stamp(stamp, {"module": modname, "sha256": _sha256(lib)})
         except OSError as e:
             for p in (part, lib, stamp):
                 p.unlink(missing_ok=True)
