@@ -7,7 +7,7 @@ derive:          ## regenerate generated/ from the symbolic derivation
 	$(PY) -m derive generated
 
 build:           ## compile the kernels the shipped scenes run into the cache
-	$(PY) -m runtime.prebuild
+	$(PY) -m runtime.cli.prebuild
 
 test:            ## the test suite (what CI runs, inside the project venv: sh tools/test.sh)
 	$(PY) -m pytest -q

@@ -28,12 +28,14 @@ import numpy as np
 from common import ROOT, fma_peak, interleaved, table, thread_time, us
 
 import runtime
-from runtime import build as B
-from runtime import schemes as S
-from runtime.simulate import _System
+from runtime.model.configuration import Configuration
+from runtime.model.equations import equations, variant_metadata
+from runtime.native import schemes as S
+from runtime.transient.system import System
 
 PLATE = runtime.Plate(a=1.0, b=0.5, h=0.0025, rho=3000.0, E=70e9, mu=0.3)
 HUB = runtime.Hub()
+CONFIG = Configuration(PLATE, HUB)
 CASES = [("hoc", 3, 3), ("hoc", 3, 4), ("hoc", 5, 7), ("hoc", 8, 8), ("foac", 3, 4), ("foac", 8, 8)]
 PYDY_SIZES = [(3, 3), (3, 4)]
 
@@ -61,7 +63,7 @@ class _C:
         sc = runtime.load_scene(ROOT / "scenes" / "torque60_hoc.toml")
         sc = dataclasses.replace(sc, modes=dataclasses.replace(sc.modes, Nx=m.Nx, Ny=m.Ny),
                                  motion=dataclasses.replace(sc.motion, q0=(), qd0=()))
-        self.sys = _System(sc, m)
+        self.sys = System(sc, m)
         q, qd, Om, _ = _state(m.J, order)
         self.y = np.ascontiguousarray(np.r_[0.1, q, Om, qd])
         self.d = np.empty_like(self.y)
@@ -123,15 +125,15 @@ def run(pydy: bool = True) -> dict:
     from numpy_fast import FastNumpyModel
     res = {"derive_s": _derive_time(), "cases": [], "pydy_builds": {}}
     res["peak"] = fma_peak()
-    data = B.equations("plate")
+    data = equations("plate")
     for order, nx, ny in CASES:
         t0 = time.perf_counter()
-        ours = runtime.build_model(PLATE, HUB, nx, ny, order=order)
+        ours = runtime.build_model(CONFIG, nx, ny, order=order)
         setup = time.perf_counter() - t0
-        today = runtime.build_model(PLATE, HUB, nx, ny, order=order, scheme="legendre", solver="cholesky")
-        generic = runtime.build_model(PLATE, HUB, nx, ny, order=order, scheme=ours.scheme, specialize=False)
+        today = runtime.build_model(CONFIG, nx, ny, order=order, scheme="legendre", solver="cholesky")
+        generic = runtime.build_model(CONFIG, nx, ny, order=order, scheme=ours.scheme, specialize=False)
         c_ours, c_today, c_gen = _C(ours, order), _C(today, order), _C(generic, order)
-        nm = FastNumpyModel(PLATE, HUB, nx, ny, order)
+        nm = FastNumpyModel(CONFIG, nx, ny, order)
         q, qd, Om, tau = _state(nx * ny, order)
         nn = max(3, int(0.05 / max(thread_time(lambda: nm.accelerations(q, qd, Om, tau), 3), 1e-9)))
         contenders = {
@@ -148,7 +150,7 @@ def run(pydy: bool = True) -> dict:
             case["pydy_build"] = pm.build
             case["pydy_load_s"] = load
             case["pydy_accel_rel_diff"] = _pydy_check(pm, ours, order)
-        meta = B.variant_metadata("plate", ours.effects)
+        meta = variant_metadata("plate", ours.effects)
         case["ops"] = S.operation_counts(data, meta, nx, ny)
         case["grid"] = list(S.grid(data, meta, nx, ny))
         case["ops_terms"] = _ops_breakdown(meta, S.sizes(data, meta, nx, ny), ours.scheme)

@@ -23,9 +23,9 @@ import scipy.linalg as sla
 from common import interleaved, process_time, table
 
 import runtime  # noqa: F401  (pins BLAS threads to 1)
-from runtime.linear import dimensionless_model
-from runtime.modal import modal_problem, modal_sweep, naive_eigenvalues, reference_eigenvalues
-from runtime.threads import worker_threads
+from runtime.model.linear import dimensionless_model
+from runtime.vibration.modal import modal_problem, modal_sweep, naive_eigenvalues, reference_eigenvalues
+from runtime.plumbing.threads import worker_threads
 
 NX, NY, SIGMA, DELTA, MU = 5, 7, 1.0, 2.0, 0.3
 GAMMA = np.linspace(0.0, 16.0, 1601)

@@ -23,7 +23,7 @@ import numpy as np
 from common import ROOT, table
 
 import runtime
-from runtime.simulate import simulate
+from runtime.transient.simulate import simulate
 
 RTOL, ATOL = 1e-10, 1e-12
 
@@ -74,7 +74,7 @@ def _pydy_factory(copy: bool):
 
 def _numpy_factory(sc, tau):
     from numpy_fast import FastNumpyModel
-    nm = FastNumpyModel(sc.plate, sc.hub, sc.modes.Nx, sc.modes.Ny, "hoc")
+    nm = FastNumpyModel(sc.configuration, sc.modes.Nx, sc.modes.Ny, "hoc")
     J = nm.J
 
     def f(t, y):

@@ -35,7 +35,7 @@ ROUNDS = 3
 
 
 def _sweep_scene():
-    from runtime.sweep_scene import sweep_from_dict
+    from runtime.scene.sweep import sweep_from_dict
     d = {"scene": {"name": "bench_sweep", "kind": "sweep"},
          "sweep": {"base": str(ROOT / "scenes" / "torque5_hoc.toml"),
                    "axis": [{"field": "motion.tau0", "range": {"start": 1.0, "stop": 8.75, "num": N_POINTS}}]},
@@ -45,8 +45,8 @@ def _sweep_scene():
 
 def _compute_and_write(points, out: Path) -> float:
     """Points computed and written one after the other, in this process: wall seconds."""
-    from runtime.output import result_files, write_files
-    from runtime.simulate import simulate
+    from runtime.transient.output import result_files, write_files
+    from runtime.transient.simulate import simulate
     t0 = time.perf_counter()
     for p in points:
         res = simulate(p.scene)
@@ -95,7 +95,7 @@ def _client(n: int):
 
 
 def _timed_sweep(sw, client, out: Path) -> float:
-    from runtime.sweep import sweep
+    from runtime.studies.sweep import sweep
     t0 = time.perf_counter()
     res = sweep(sw, client, out=out)
     assert res.status == "complete" and res.computed == N_POINTS, res.status
@@ -104,7 +104,7 @@ def _timed_sweep(sw, client, out: Path) -> float:
 
 def run() -> dict:
     import os
-    from runtime.cost_report import _cpu_ticks, _steal
+    from runtime.studies.cost.report import _cpu_ticks, _steal
     sw = _sweep_scene()
     tmp = Path(tempfile.mkdtemp(prefix="rotplate-bench-sweep-"))
     times = {k: [] for k in ("direct", "pool1", "pool2", "dask1", "dask2")}

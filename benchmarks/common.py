@@ -56,7 +56,7 @@ def machine() -> str:
 
 
 def machine_info() -> dict:
-    from runtime.build import CFLAGS
+    from runtime.native.build import CFLAGS
     return {"cpu": cpu_model(), "cores": os.cpu_count(), "platform": platform.platform(),
             "blas_threads": os.environ.get("ROTPLATE_THREADS", "1"), "cflags": list(CFLAGS)}
 
@@ -180,7 +180,7 @@ def fma_peak() -> dict:
     ``a * x + y`` written as plain C and compiled with the kernels' flags,
     which is an FMA only when those flags let the compiler contract it.
     Rates in (multiply-add pairs) per second, best of 5."""
-    from runtime.build import CFLAGS, _load_or_build
+    from runtime.native.build import CFLAGS, _load_or_build
     import hashlib
     name = "_bench_peak_" + hashlib.sha256((_PEAK + " ".join(CFLAGS)).encode()).hexdigest()[:12]
     mod = _load_or_build(name, {}, _PEAK_CDEF, _PEAK, [])

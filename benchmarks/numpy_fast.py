@@ -1,5 +1,5 @@
 """The derived equations in NumPy as a capable user would write them for speed
-(benchmark baseline; ``runtime.numpy_backend`` is the plain einsum reference).
+(benchmark baseline; ``runtime.model.numpy_backend`` is the plain einsum reference).
 
 Everything that does not depend on the state is done once at build:
 
@@ -23,20 +23,21 @@ from derive import coefficients as C
 from derive.effects import effects_of_order
 from derive.kernels import kernel_from_json
 
-from runtime import build as _build
-from runtime.coefs import evaluate
+from runtime.model.equations import equations, evaluate
 
 LABEL_ORDER = {"q": 0, "qd": 1, "qdd": 2}
 
 
 class FastNumpyModel:
-    """Free-hub ``M(q) vdot = Q`` of a model order, pre-contracted for NumPy/BLAS."""
+    """Free-hub ``M(q) vdot = Q`` of a model order, pre-contracted for NumPy/BLAS;
+    ``configuration``: a :class:`runtime.model.configuration.Configuration` of the
+    paper's structures (no extension parts)."""
 
-    def __init__(self, body, hub, Nx: int, Ny: int, order: str = "hoc"):
-        data = _build.equations(body.structure)
+    def __init__(self, configuration, Nx: int, Ny: int, order: str = "hoc"):
+        data = equations(configuration.structure())
         self.J = Nx * Ny
         effects = set(effects_of_order(order))
-        values = dict(body.kernel_parameters(), R=hub.R, J_oh=hub.J_oh)
+        values = configuration.values()
         self.groups = {}            # (dest, outs, vecs, powers) -> dense pre-contracted array
         self.factored = {}          # the same key -> list of (coef, F, G, norm, f_slots, g_slots)
         self.const = {}

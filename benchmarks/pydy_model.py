@@ -202,7 +202,7 @@ def c_timer(model: PydyModel):
     compiler flags as the project's kernels: ``lib.pydy_cpu_eval(n, q, u, r, p,
     M, F, qd)`` returns the thread CPU seconds of ``n`` calls."""
     import cffi
-    from runtime.build import CFLAGS
+    from runtime.native.build import CFLAGS
 
     d = model.c_source.parent
     name = f"_pydy_timer_{d.name.split('_')[-1]}_{hashlib.sha256(' '.join(CFLAGS).encode()).hexdigest()[:8]}"

@@ -72,7 +72,7 @@ def _run(mod, name: str, pydy: bool):
 def main(argv) -> int:
     if "--render" in argv:
         res = json.loads(RESULTS.read_text())
-        from runtime.files import write_text
+        from runtime.io.files import write_text
         write_text(DOC, render(res))
         print(f"wrote {DOC}")
         return 0
@@ -91,7 +91,7 @@ def main(argv) -> int:
     res["load"].append(os.getloadavg()[0])
     res["wall_s"] = time.perf_counter() - t_start
     if set(names) == set(BENCHES):
-        from runtime.files import write_text
+        from runtime.io.files import write_text
         write_text(RESULTS, json.dumps(res, indent=1, default=float) + "\n")
         write_text(DOC, render(res))
         print(f"wrote {RESULTS} and {DOC}")

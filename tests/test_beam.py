@@ -37,12 +37,13 @@ import scipy.linalg as sl
 from scipy.optimize import brentq
 
 from derive.effects import effects_of_order
-from runtime import build
-from runtime.compare import (beam_chordwise_frequencies, beam_scene_for, compare_plate_beam,
+from runtime.native import build as build
+from runtime.studies.compare import (beam_chordwise_frequencies, beam_scene_for, compare_plate_beam,
                              equivalent_beam)
-from runtime.model import build_model, tip_shape
-from runtime.scene import load_scene
-from runtime.simulate import simulate
+from runtime.model.coefficients import tip_shape
+from runtime.native.kernels import build_model
+from runtime.scene.scene import load_scene
+from runtime.transient.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
@@ -62,7 +63,7 @@ def _kernels():
     """Compile (first use only) this module's kernels on both cores: half in a helper
     process, half here.  The cache's file locks make this safe; if the helper fails,
     the variants are simply built on first use."""
-    code = "; ".join(["from runtime import build", "from derive.effects import effects_of_order"] +
+    code = "; ".join(["from runtime.native import build as build", "from derive.effects import effects_of_order"] +
                      [f"build.build({s!r}, effects_of_order({o!r}), {m!r})" for s, o, m in VARIANTS[3:]])
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     helper = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT, env=env,
@@ -199,7 +200,7 @@ def test_kane_tip_lags_behind_the_rotation(kane):
     along +psi (w_t > 0) moves the beam against its rigid motion and lowers T.
     During the spin-up (alpha >= 0 throughout) the tip lags: w > 0."""
     s = load_scene(SCENES / "beam_kane_hoc.toml")
-    model = build_model(s.body, s.hub, s.modes.Nx, 1, effects=s.effects, motion="prescribed")
+    model = build_model(s.configuration, s.modes.Nx, 1, effects=s.effects, motion="prescribed")
     psi = np.zeros(5)
     psi[0] = 1.0
     q0 = np.zeros(5)

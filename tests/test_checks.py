@@ -15,12 +15,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime.scene import load_scene, scene_from_dict
+from runtime.scene.scene import load_scene, scene_from_dict
 
-S = importlib.import_module("runtime.simulate")
-C = importlib.import_module("runtime.cost")
-from runtime.cost_report import MIN_CPU_SHARE, Advice, CostReport, measured_method_costs  # noqa: E402
-from runtime.ladder import Config, Ladder, Run  # noqa: E402
+S = importlib.import_module("runtime.transient.simulate")
+from runtime.scene.sections import MIN_STEP_REL  # noqa: E402
+from runtime.transient.checks import power_balance_check  # noqa: E402
+from runtime.transient.system import System  # noqa: E402
+C = importlib.import_module("runtime.studies.cost.study")
+from runtime.studies.cost.report import MIN_CPU_SHARE, Advice, CostReport, measured_method_costs  # noqa: E402
+from runtime.studies.cost.ladder import Config, Ladder, Run  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -81,7 +84,7 @@ def test_a_wrong_work_integral_fails_the_check():
     rtol = res.scene.integrator.rtol
     assert res.checks["power_balance"]["passed"] and res.checks["power_balance"]["value"] < 1e-10
     for wrong in (1.01 * res.work, -res.work, _simpson_work(res.t, res.power)):
-        c = S.power_balance_check(res.t, res.E, wrong, rtol)
+        c = power_balance_check(res.t, res.E, wrong, rtol)
         assert not c["passed"] and c["message"].startswith("WARNING"), c
 
 
@@ -114,14 +117,14 @@ def test_work_state_leaves_the_motion_bit_identical():
     system alone (system_integrate) gives the same bits and step counts."""
     scene = _scene("torque60_hoc", **{"time.t_end": 0.3, "time.n_out": 31})
     res = S.simulate(scene)
-    system = S._System(scene, S._model_for(scene))
+    system = System(scene, S.model_for(scene))
     ffi, lib = system.ffi, system.lib
     y = system.initial_state()
     t_out = np.linspace(0.0, 0.3, 31)
     Y = np.empty((31, system.n))
     opt = ffi.new("ode_options *")
     opt.method, opt.rtol, opt.atol = 1, scene.integrator.rtol, scene.integrator.atol
-    opt.min_step_rel = S.MIN_STEP_REL
+    opt.min_step_rel = MIN_STEP_REL
     st = ffi.new("ode_stats *")
     rows = lib.system_integrate(system.ctx, 0.0, ffi.cast("double *", y.ctypes.data), 30,
                                 ffi.cast("const double *", t_out[1:].ctypes.data),

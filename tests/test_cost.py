@@ -20,8 +20,8 @@ import pytest
 import runtime
 from derive.effects import effects_of_order
 
-C = importlib.import_module("runtime.cost")     # the module (``runtime.cost`` is also a function)
-from runtime.simulate import simulate
+C = importlib.import_module("runtime.studies.cost.study")     # the module (``runtime.studies.cost.study`` is also a function)
+from runtime.transient.simulate import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -157,7 +157,7 @@ def test_write_csv_json_figures(report, tmp_path):
     # drawn again from the written cost.json alone: the same figures
     again = C.CostReport.from_files(tmp_path)
     assert len(again.runs) == len(report.runs) and again.reference.config == report.reference.config
-    from runtime import cost_plots
+    from runtime.plots import cost as cost_plots
     (tmp_path / "again").mkdir()
     redrawn = cost_plots.write_figures(again, tmp_path / "again")
     assert sorted(p.name for p in redrawn) == sorted(n for n in names if n.endswith(".png"))
@@ -209,9 +209,10 @@ def test_cli_cost_writes_and_prints(report, tmp_path, monkeypatch, capsys):
         seen.update(scene=scene.name, tolerance=tolerance, output=output, quick=quick)
         return report
     monkeypatch.setattr(C, "cost", fake_cost)
-    ns = argparse.Namespace(tolerance=TOL, output="peak", quick=True)
-    scene = runtime.load_scene(ROOT / "scenes" / "torque60_hoc.toml")
-    assert C.cli_cost(ns, scene=scene, out=tmp_path / "c") == 0
+    from runtime.cli.studies import cmd_cost
+    ns = argparse.Namespace(scene=str(ROOT / "scenes" / "torque60_hoc.toml"), example=None, changes=[],
+                            out=str(tmp_path / "c"), tolerance=TOL, output="peak", quick=True, repeats=3, jobs=None)
+    assert cmd_cost(ns) == 0
     out = capsys.readouterr().out
     assert seen == {"scene": "torque60_hoc", "tolerance": TOL, "output": "peak", "quick": True}
     assert "advice: tolerance 0.05" in out and "diverged" in out

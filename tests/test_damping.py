@@ -22,12 +22,14 @@ import numpy as np
 import pytest
 import scipy.linalg as sl
 
-from runtime import extensions as X
-from runtime.linear import linear_model
-from runtime.modal import modal
-from runtime.scene import load_scene, scene_from_dict
-from runtime.scene_sections import Damping, Hub, Modes, Motion, Plate, Tip
-from runtime.simulate import simulate
+import runtime
+from runtime.model.configuration import Configuration
+from runtime.model.linear import linear_model
+from runtime.model.parts import Damping, Hub, Plate, Tip
+from runtime.vibration.modal import modal
+from runtime.scene.scene import load_scene, scene_from_dict
+from runtime.scene.sections import Modes, Motion
+from runtime.transient.simulate import simulate
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 PLATE = Plate(a=1.0, b=0.5, h=0.0025, rho=3000.0, E=70e9, mu=0.3)
@@ -37,7 +39,7 @@ DAMP = Damping(stiffness_proportional=1e-3, mass_proportional=0.2)
 def test_damping_matrix_is_rayleigh():
     """C = c_K K^B + c_M M (plate and tip body) for the non-rotating linear model."""
     tip = Tip(mass=0.3, inertia=1e-3)
-    lm = linear_model(PLATE, Hub(), 3, 4, tip=tip, damping=DAMP)
+    lm = linear_model(Configuration(PLATE, Hub(), tip, DAMP), 3, 4)
     assert np.max(np.abs(lm.C - (DAMP.stiffness_proportional * lm.K0 + DAMP.mass_proportional * lm.M))) \
         < 1e-13 * np.max(np.abs(lm.C))
 
@@ -90,7 +92,7 @@ def test_free_decay_of_each_mode_matches_the_damping_ratio(mode, Omega):
     logarithmic decrement of zeta_k from the quadratic eigenproblem; at rest that is
     (c_M / omega_k + c_K omega_k) / 2."""
     hub = Hub(setting_angle=90.0 if Omega else 0.0)
-    lm = linear_model(PLATE, hub, 3, 4, damping=DAMP)
+    lm = linear_model(Configuration(PLATE, hub, damping=DAMP), 3, 4)
     lam, V = sl.eigh(lm.stiffness(Omega), lm.M)
     w = np.sqrt(lam[mode])
     phi = V[:, mode]                                         # M-normalized
@@ -111,7 +113,8 @@ def test_free_decay_of_each_mode_matches_the_damping_ratio(mode, Omega):
                                   qd0=(0.0,) * 12),
                     time=replace(scene.time, t_end=periods * 2 * np.pi / w, n_out=periods * 200 + 1),
                     integrator=replace(scene.integrator, rtol=1e-11, atol=1e-14))
-    scene = replace(scene, order="foac", effects=X.resolve("foac", scene.body, scene.hub, None, DAMP).effects)
+    scene = replace(scene, order="foac",
+                    effects=Configuration(scene.body, scene.hub, None, DAMP).resolve("foac").effects)
     r = simulate(scene)
     assert r.status == "ok" and r.checks["power_balance"]["passed"], r.checks
     eta = r.q @ (lm.M @ phi)
@@ -125,7 +128,7 @@ def test_torque_pulse_with_damping_loses_energy_and_keeps_momentum():
     power balance with -2R holds, the free phase's T + U never increases, its loss
     is the dissipated energy, and the hub's angular momentum is constant."""
     s = load_scene(SCENES / "torque5_tip_damped_hoc.toml")
-    assert X.families(s.hub, s.tip, s.damping) == ("tip", "damping")
+    assert s.configuration.families == ("tip", "damping")
     r = simulate(s)
     assert r.status == "ok", r.message
     for name in ("power_balance", "energy_decay", "momentum_drift"):
@@ -140,8 +143,8 @@ def test_torque_pulse_with_damping_loses_energy_and_keeps_momentum():
     assert np.max(np.abs(H)) > 1.0                                     # the hub keeps turning
     assert np.all(r.dissipation >= 0)
     # 2R from the model equals the derived dissipation function
-    model = __import__("runtime").build_model(s.body, s.hub, 3, 4, effects=s.effects, tip=s.tip,
-                                              damping=s.damping, motion="free")
+    model = runtime.build_model(Configuration(s.body, s.hub, s.tip, s.damping), 3, 4, effects=s.effects,
+                                motion="free")
     k = int(np.argmax(r.dissipation))
     assert 2 * model.dissipation(r.qd[k]) == pytest.approx(r.dissipation[k], rel=1e-12)
 
@@ -151,6 +154,6 @@ def test_without_damping_the_energy_of_the_same_run_is_constant():
     decrease above is the damping, not the integrator)."""
     s = load_scene(SCENES / "torque5_tip_damped_hoc.toml")
     s = replace(s, damping=None)
-    s = replace(s, effects=X.resolve("hoc", s.body, s.hub, s.tip).effects)
+    s = replace(s, effects=Configuration(s.body, s.hub, s.tip).resolve("hoc").effects)
     r = simulate(s)
     assert r.dissipated is None and r.checks["energy_drift"]["passed"], r.checks

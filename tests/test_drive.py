@@ -1,4 +1,4 @@
-"""Drive laws in C (runtime/csrc/system.c) against the paper's formulas (docs/physics.md section 4)."""
+"""Drive laws in C (runtime/native/csrc/system.c) against the paper's formulas (docs/physics.md section 4)."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,8 +6,8 @@ import pytest
 from scipy.integrate import cumulative_trapezoid
 
 import runtime
-from runtime.drive import Drive
-from runtime.scene import scene_from_dict
+from runtime.transient.drive import Drive
+from runtime.scene.scene import scene_from_dict
 
 PLATE = {"a": 1.0, "b": 0.5, "h": 0.0025, "rho": 3000.0, "E": 70e9, "mu": 0.3}
 
@@ -16,7 +16,7 @@ def _drive(motion: dict) -> Drive:
     scene = scene_from_dict({"plate": PLATE, "modes": {"Nx": 1, "Ny": 1}, "motion": motion,
                              "time": {"t_end": 10.0}})
     order = "zero"
-    model = runtime.build_model(scene.plate, scene.hub, 1, 1, order=order,
+    model = runtime.build_model(scene.configuration, 1, 1, order=order,
                                 motion="prescribed" if scene.motion.prescribed else "free")
     return Drive(scene.motion, model.module)
 

@@ -20,8 +20,9 @@ import pytest
 
 from derive.effects import FAMILIES, effects_of_order
 from reference_extended import ExtendedReference
-from runtime.model import build_model
-from runtime.scene_sections import Beam, Damping, Hub, Plate, Tip
+from runtime.model.configuration import Configuration
+from runtime.model.parts import Beam, Damping, Hub, Plate, Tip
+from runtime.native.kernels import build_model
 
 PLATE = dict(a=0.8, b=0.45, h=0.003, rho=2700.0, E=69e9, mu=0.33)
 BEAM = dict(L=1.3, rhoA=2.1, EI=31.0)
@@ -54,8 +55,8 @@ def _pair(kind, Nx, Ny, beta, motion):
     else:
         body = Beam(**BEAM)
         ref = ExtendedReference(Nx, 1, BEAM, hub, TIP, DAMP, beam=True)
-    model = build_model(body, Hub(**hub), Nx, Ny, effects=ALL, motion=motion,
-                        tip=Tip(**TIP), damping=Damping(**DAMP))
+    model = build_model(Configuration(body, Hub(**hub), Tip(**TIP), Damping(**DAMP)), Nx, Ny, effects=ALL,
+                        motion=motion)
     return model, ref
 
 
@@ -96,9 +97,9 @@ def test_prescribed_kernels_are_the_free_rows(kind, Nx, Ny, beta):
 
 
 def test_without_extensions_the_paper_structure_is_used():
-    m = build_model(Plate(**PLATE), Hub(**HUB), 2, 2, order="hoc")
+    m = build_model(Configuration(Plate(**PLATE), Hub(**HUB)), 2, 2, order="hoc")
     assert m.structure == "plate" and m.variant.prefix == "plate_hoc"
-    m = build_model(Beam(**BEAM), Hub(**HUB), 3, 1, order="foac", tip=None, damping=Damping())
+    m = build_model(Configuration(Beam(**BEAM), Hub(**HUB), None, Damping()), 3, 1, order="foac")
     assert m.structure == "beam" and m.variant.prefix == "beam_foac"
 
 
@@ -111,8 +112,8 @@ def test_extended_structure_at_zero_angle_is_the_paper_model(motion):
     across the width)."""
     p, hub = Plate(**PLATE), Hub(**HUB)
     eff = [e for e in effects_of_order("hoc") if e != "foreshortening_inertia_y"]
-    base = build_model(p, hub, 2, 3, effects=eff, motion=motion)
-    ext = build_model(p, hub, 2, 3, effects=eff, motion=motion, extended=True)
+    base = build_model(Configuration(p, hub), 2, 3, effects=eff, motion=motion)
+    ext = build_model(Configuration(p, hub), 2, 3, effects=eff, motion=motion, extended=True)
     assert (base.structure, ext.structure) == ("plate", "plate_ext")
     for s in _states(6, 3):
         last = s["tau"] if motion == "free" else s["Omegadot"]

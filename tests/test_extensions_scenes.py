@@ -15,11 +15,12 @@ from pathlib import Path
 import pytest
 
 from derive.effects import EFFECTS, FAMILIES, effects_of_order
-from runtime import extensions as X
-from runtime.errors import SceneError
-from runtime.ladder import Config, configure
-from runtime.scene import load_scene, scene_from_dict
-from runtime.scene_sections import Damping, Hub, Plate, Tip
+from runtime.model.configuration import Configuration
+from runtime.model.equations import equations
+from runtime.model.parts import Damping, Hub, Plate, Tip, setting_axis
+from runtime.plumbing.errors import SceneError
+from runtime.studies.cost.ladder import Config, configure
+from runtime.scene.scene import load_scene, scene_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "scenes"
@@ -42,8 +43,8 @@ def _time_scene(**extra) -> dict:
 def test_paper_scenes_keep_the_paper_structure_and_effects(name):
     s = load_scene(SCENES / f"{name}.toml")
     assert s.tip is None and s.damping is None and s.hub.setting_angle == 0.0
-    assert X.structure_of(s.body, s.hub, s.tip, s.damping) == s.body.structure
-    have = set(X._build.equations(s.body.structure)["effects"])
+    assert s.configuration.structure() == s.body.structure
+    have = set(equations(s.body.structure)["effects"])
     assert s.effects == tuple(e for e in effects_of_order(s.order) if e in have)
     assert not any(EFFECTS[e].family for e in s.effects)
 
@@ -70,7 +71,7 @@ def test_effects_follow_the_sections_and_vanishing_terms_are_left_out():
             "tip_rotary_damping", "tip_centrifugal_stiffening"} <= set(s.effects)
     assert "stiffness_proportional_damping" not in s.effects and "tip_foreshortening" not in s.effects
     s = scene_from_dict(_time_scene(damping={"stiffness_proportional": 0.0}))     # zero damping: paper model
-    assert X.structure_of(s.body, s.hub, s.tip, s.damping) == "plate"
+    assert s.configuration.structure() == "plate"
     assert s.effects == tuple(effects_of_order("hoc"))
 
 
@@ -136,7 +137,7 @@ def test_cost_ladder_keeps_the_extension_effects():
     for order in ("zero", "foac", "hoc"):
         c = configure(s, Config(order, 2, 2, "dop853", 1e-6))
         assert c.tip == s.tip and c.damping == s.damping
-        assert c.effects == X.resolve(order, s.body, s.hub, s.tip, s.damping).effects
+        assert c.effects == s.configuration.resolve(order).effects
         assert "tip_inertia" in c.effects and "stiffness_proportional_damping" in c.effects
     base = load_scene(SCENES / "torque5_hoc.toml")
     assert configure(base, Config("foac", 2, 2, "dop853", 1e-6)).effects == effects_of_order("foac")
@@ -161,11 +162,12 @@ def test_explain_shows_the_extensions_and_what_vanishes(tmp_path):
 
 
 def test_vanishing_is_exact_at_multiples_of_90_degrees():
-    assert X.setting_axis(90.0) == (0.0, 1.0) and X.setting_axis(-90.0) == (0.0, -1.0)
-    assert X.setting_axis(180.0) == (-1.0, 0.0) and X.setting_axis(360.0) == (1.0, 0.0)
-    assert X.families(Hub(setting_angle=360.0)) == ()
+    assert setting_axis(90.0) == (0.0, 1.0) and setting_axis(-90.0) == (0.0, -1.0)
+    assert setting_axis(180.0) == (-1.0, 0.0) and setting_axis(360.0) == (1.0, 0.0)
+    assert Hub(setting_angle=360.0).families() == ()
+    assert Configuration(Plate(1.0, 0.5, 0.0025, 3000.0, 70e9, 0.3), Hub(setting_angle=360.0)).families == ()
     p = Plate(1.0, 0.5, 0.0025, 3000.0, 70e9, 0.3)
-    r = X.resolve("hoc", p, Hub(setting_angle=89.9))
+    r = Configuration(p, Hub(setting_angle=89.9)).resolve("hoc")
     assert r.dropped == ()                                     # nothing vanishes near 90
 
 
@@ -173,9 +175,9 @@ def test_the_beam_standing_for_a_plate_keeps_its_tip_and_damping():
     """Plate versus beam (docs/beam.md) with the extensions: the beam scene carries the
     plate scene's tip body and damping effects (the width's effects have no beam
     counterpart)."""
-    from runtime.compare import beam_scene_for
+    from runtime.studies.compare import beam_scene_for
     s = load_scene(SCENES / "torque5_tip_damped_hoc.toml")
     b = beam_scene_for(s)
     assert b.tip == s.tip and b.damping == s.damping
     assert set(b.effects) == set(s.effects) - {"foreshortening_inertia_y"}
-    assert X.structure_of(b.body, b.hub, b.tip, b.damping) == "beam_ext"
+    assert b.configuration.structure() == "beam_ext"

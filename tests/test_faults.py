@@ -36,7 +36,7 @@ _slow = float(os.environ.get("ROTPLATE_TEST_SLOW_WRITE", "0") or 0)
 _full = os.environ.get("ROTPLATE_TEST_ENOSPC")
 _obs = float(os.environ.get("ROTPLATE_TEST_SLOW_OBSERVABLES", "0") or 0)
 if _slow or _full:
-    import runtime.outdir as _o
+    import runtime.io.outdir as _o
     _orig = _o.ResultDir.write_bytes
     def _write(self, name, data, _orig=_orig):
         if _slow:
@@ -56,7 +56,7 @@ if _cache_full:
         return _wt(self, *a, **k)
     pathlib.Path.write_text = _write_text
 if _obs:
-    import runtime.model as _m
+    import runtime.native.kernels as _m
     _se = _m.Model.strain_energy
     def _strain(self, q, _se=_se):
         time.sleep(_obs)
@@ -108,7 +108,7 @@ def _strict(path: Path):
 
 def _consistent(out: Path, tau0: float | None = None):
     """One run's files: scene, summary and trajectory agree."""
-    from runtime.scene import load_scene
+    from runtime.scene.scene import load_scene
     sc = load_scene(out / "scene.toml")
     s = _strict(out / "summary.json")
     data = np.load(out / "trajectory.npz")
@@ -312,7 +312,7 @@ def test_concurrent_runs_into_one_folder_never_interleave(tmp_path, inject):
     for pr in procs:
         pr.communicate(timeout=120)
         assert pr.returncode == 0
-    from runtime.scene import load_scene
+    from runtime.scene.scene import load_scene
     tau0 = load_scene(out / "scene.toml").motion.tau0
     assert tau0 in (3.0, 4.0, 5.0)
     _consistent(out, tau0=tau0)

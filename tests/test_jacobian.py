@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import runtime
-from runtime.simulate import _model_for, _System, simulate
+from runtime.transient.simulate import model_for, simulate
+from runtime.transient.system import System
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 
@@ -19,7 +20,7 @@ def _system(name, order, R=0.3, J_oh=0.7):
     from derive.effects import effects_of_order
     sc = dataclasses.replace(sc, order=order, effects=effects_of_order(order),
                              hub=runtime.Hub(R=R, J_oh=J_oh))
-    return _System(sc, _model_for(sc))
+    return System(sc, model_for(sc))
 
 
 @pytest.mark.parametrize("order", ["zero", "foac", "hoc"])

@@ -11,12 +11,15 @@ import numpy as np
 import pytest
 
 import runtime
-from runtime import build as B
-from runtime.errors import KernelBuildError
-from runtime.numpy_backend import NumpyModel
+from runtime.model.configuration import Configuration
+from runtime.model.equations import equations, variant_metadata
+from runtime.native import build as B
+from runtime.plumbing.errors import KernelBuildError
+from runtime.model.numpy_backend import NumpyModel
 
 PLATE = runtime.Plate(a=0.8, b=1.3, h=0.003, rho=2700.0, E=69e9, mu=0.33)
 HUB = runtime.Hub(R=0.3, J_oh=0.7)
+CONFIG = Configuration(PLATE, HUB)
 ORDERS = ("zero", "foac", "hoc")
 
 
@@ -28,7 +31,7 @@ def _state(J, seed, scale=0.02):
 @pytest.mark.parametrize("order", ORDERS)
 def test_mass_matrix_is_hessian_of_T(order):
     """T is quadratic in v = (Omega, qd): polarization gives M exactly."""
-    m = runtime.build_model(PLATE, HUB, 3, 4, order=order)
+    m = runtime.build_model(CONFIG, 3, 4, order=order)
     q, qd, Om = _state(m.J, 1)
     M = m.mass_matrix(q)
     T = lambda v: m.kinetic_energy(q, v[1:], v[0])  # noqa: E731
@@ -57,7 +60,7 @@ def _power_residual(energy, y, ydot, power):
 def test_power_balance_free_hub(order, seed):
     """d(T+U)/dt = tau Omega along the equations of motion (catches any sign
     error in a gyroscopic or Coriolis term)."""
-    m = runtime.build_model(PLATE, HUB, 3, 4, order=order)
+    m = runtime.build_model(CONFIG, 3, 4, order=order)
     J = m.J
     q, qd, Om = _state(J, seed)
     tau = 3.0
@@ -72,7 +75,7 @@ def test_power_balance_free_hub(order, seed):
 @pytest.mark.parametrize("order", ORDERS)
 def test_power_balance_prescribed(order):
     """Prescribed Omega(t): d(T+U)/dt = tau_drive Omega with the kernel's drive torque."""
-    m = runtime.build_model(PLATE, HUB, 3, 4, order=order, motion="prescribed")
+    m = runtime.build_model(CONFIG, 3, 4, order=order, motion="prescribed")
     J = m.J
     q, qd, Om = _state(J, 4)
     Omd = 1.7
@@ -87,11 +90,11 @@ def test_power_balance_prescribed(order):
 
 def test_power_balance_detects_a_sign_error():
     """The check above is sharp: flipping the Coriolis force breaks it."""
-    m = runtime.build_model(PLATE, HUB, 3, 4, order="hoc")
+    m = runtime.build_model(CONFIG, 3, 4, order="hoc")
     J = m.J
     q, qd, Om = _state(J, 5, scale=0.1)
     M, Q = m.mass_and_forces(q, qd, Om, 0.0)
-    nm = NumpyModel(PLATE, HUB, 3, 4, effects=["foreshortening_coriolis"])
+    nm = NumpyModel(CONFIG, 3, 4, effects=["foreshortening_coriolis"])
     _, Qc = nm.mass_and_forces(q, qd, Om, 0.0)
     acc = np.linalg.solve(M, Q - 2 * Qc)          # Coriolis term with the wrong sign
     y, ydot = np.r_[q, qd, Om], np.r_[qd, acc[1:], acc[0]]
@@ -103,8 +106,8 @@ def test_power_balance_detects_a_sign_error():
 @pytest.mark.parametrize("nx,ny", [(3, 4), (4, 5)])
 def test_c_kernels_match_dense_numpy_einsum(order, nx, ny):
     """The Legendre-factored C contractions equal dense einsum of the same records."""
-    m = runtime.build_model(PLATE, HUB, nx, ny, order=order)
-    nm = NumpyModel(PLATE, HUB, nx, ny, order=order)
+    m = runtime.build_model(CONFIG, nx, ny, order=order)
+    nm = NumpyModel(CONFIG, nx, ny, order=order)
     for seed in range(3):
         q, qd, Om = _state(m.J, seed, scale=0.1)
         M1, Q1 = m.mass_and_forces(q, qd, Om, 2.5)
@@ -116,13 +119,13 @@ def test_c_kernels_match_dense_numpy_einsum(order, nx, ny):
 def test_custom_effect_set_is_rendered_compiled_and_correct():
     """An effect set that is not a model order gets its own kernel, rendered
     from the derived equations at run time; it evaluates only its effects."""
-    effects = [e for e in runtime.build.equations("plate")["orders"]["hoc"]
+    effects = [e for e in equations("plate")["orders"]["hoc"]
                if e not in ("foreshortening_inertia_y", "foreshortening_centrifugal")]
-    m = runtime.build_model(PLATE, HUB, 3, 4, effects=effects)
+    m = runtime.build_model(CONFIG, 3, 4, effects=effects)
     assert m.variant.id.startswith("fx")
-    meta = B.variant_metadata("plate", m.effects)
+    meta = variant_metadata("plate", m.effects)
     assert "HY_HY" not in meta["tensors"]
-    nm = NumpyModel(PLATE, HUB, 3, 4, effects=effects)
+    nm = NumpyModel(CONFIG, 3, 4, effects=effects)
     q, qd, Om = _state(m.J, 7, scale=0.1)
     M1, Q1 = m.mass_and_forces(q, qd, Om, 1.0)
     M2, Q2 = nm.mass_and_forces(q, qd, Om, 1.0)
@@ -142,7 +145,7 @@ def _build_in(cache, effects, q):
 
 
 def test_concurrent_builds_both_succeed(tmp_path):
-    effects = runtime.build.equations("plate")["orders"]["zero"]
+    effects = equations("plate")["orders"]["zero"]
     ctx = mp.get_context("spawn")
     q = ctx.Queue()
     procs = [ctx.Process(target=_build_in, args=(tmp_path, effects, q)) for _ in range(2)]
@@ -168,7 +171,7 @@ def _run_build(cache, effects):
 
 
 def test_corrupted_cache_entry_is_rebuilt(tmp_path):
-    effects = runtime.build.equations("plate")["orders"]["zero"]
+    effects = equations("plate")["orders"]["zero"]
     name = _run_build(tmp_path, effects)
     lib = next(tmp_path.glob(f"{name}*.so"))
     good = lib.read_bytes()
@@ -178,12 +181,12 @@ def test_corrupted_cache_entry_is_rebuilt(tmp_path):
 
 
 def test_runtime_c_is_compiled_once_and_rebuilt_when_corrupt(tmp_path, monkeypatch):
-    """The integrator and system C (runtime/csrc) is compiled once into cached
+    """The integrator and system C (runtime/native/csrc) is compiled once into cached
     objects that every variant module links: two variants share one copy, a
     second request compiles nothing, a damaged object is rebuilt."""
     monkeypatch.setenv("ROTPLATE_CACHE", str(tmp_path))
     monkeypatch.setattr(B, "_LOADED", {})
-    eq = runtime.build.equations("plate")["orders"]
+    eq = equations("plate")["orders"]
     B.build("plate", tuple(eq["zero"]), "free")
     B.build("plate", tuple(eq["foac"]), "prescribed")
     (folder,) = [p for p in tmp_path.glob("_rotplate_core_*") if p.is_dir()]
@@ -204,14 +207,14 @@ def test_missing_compiler_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
     monkeypatch.setattr(B, "_LOADED", {})
     with pytest.raises(KernelBuildError, match="no C compiler found"):
-        B.build("plate", tuple(runtime.build.equations("plate")["orders"]["foac"]), "free")
+        B.build("plate", tuple(equations("plate")["orders"]["foac"]), "free")
 
 
 def test_cache_key_changes_with_the_source(tmp_path, monkeypatch):
     """A stale kernel is never reused: the module name hashes every source."""
     monkeypatch.setenv("ROTPLATE_CACHE", str(tmp_path))
     monkeypatch.setattr(B, "_LOADED", {})
-    effects = tuple(runtime.build.equations("plate")["orders"]["zero"])
+    effects = tuple(equations("plate")["orders"]["zero"])
     a = B.build("plate", effects, "free").__name__
     monkeypatch.setattr(B, "CFLAGS", B.CFLAGS + ("-DROTPLATE_TEST_FLAG",))
     b = B.build("plate", effects, "free").__name__

@@ -431,8 +431,9 @@ def test_reference_selfcheck_hoc_mass_positive_definite():
 @functools.lru_cache(maxsize=None)
 def kernel_model(Nx, Ny, order, motion, pset):
     import runtime  # a failure here is a test failure, not a skip
+    from runtime.model.configuration import Configuration
     plate, hub = PARAMSETS[pset]
-    return runtime.build_model(runtime.Plate(**plate), runtime.Hub(**hub),
+    return runtime.build_model(Configuration(runtime.Plate(**plate), runtime.Hub(**hub)),
                                Nx=Nx, Ny=Ny, order=order, motion=motion)
 
 

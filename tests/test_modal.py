@@ -18,14 +18,15 @@ import pytest
 import scipy.linalg as sla
 
 import runtime  # noqa: F401  (pins BLAS threads)
-from runtime.linear import dimensionless_model, linear_model
-from runtime.modal import (ModalProblem, StandardPencil, convergence_table, evaluate_w,
+from runtime.model.coefficients import tip_shape
+from runtime.model.configuration import Configuration
+from runtime.model.linear import dimensionless_model, linear_model
+from runtime.vibration.modal import (ModalProblem, StandardPencil, convergence_table, evaluate_w,
                            lowest_eigenpairs, lowest_eigenpairs_numpy, modal, modal_dimensional,
                            modal_problem, modal_sweep, naive_eigenvalues, reference_eigenvalues)
-from runtime.modal_output import write_modal_outputs
-from runtime.build import build_csrc
-from runtime.model import tip_shape
-from runtime.scene import load_scene, scene_from_dict
+from runtime.vibration.output import write_modal_outputs
+from runtime.native.build import build_csrc
+from runtime.scene.scene import load_scene, scene_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -131,7 +132,7 @@ def _c_eigensolver(A):
 @pytest.mark.parametrize("case", ["random", "clustered", "diagonal", "zero", "graded"])
 @pytest.mark.parametrize("m", [1, 2, 3, 8, 20, 40])
 def test_c_eigensolver_against_lapack(case, m):
-    """runtime/csrc/eigen.c (Householder + implicit QL) against LAPACK: the
+    """runtime/native/csrc/eigen.c (Householder + implicit QL) against LAPACK: the
     eigenvalues to eps ||A||, residuals and orthonormality to rounding, for
     random, repeated (exactly degenerate), diagonal, zero and graded matrices."""
     rng = np.random.default_rng(m)
@@ -256,7 +257,7 @@ def test_dimensional_scene():
     assert r.T_star == pytest.approx(T, rel=1e-14)
     np.testing.assert_allclose(r.gamma, np.array([0.0, 10.0, 20.0, 40.0]) * T, rtol=1e-14)
     assert (r.problem.sigma, r.problem.delta) == (2.0, 0.2)
-    lm = linear_model(sc.plate, sc.hub, 4, 5)
+    lm = linear_model(Configuration(sc.plate, sc.hub), 4, 5)
     for i, Om in enumerate(sc.modal.Omega):
         nu = np.sqrt(sla.eigh(lm.K0 + Om ** 2 * lm.K2, lm.M, eigvals_only=True)[:6])
         np.testing.assert_allclose(r.dimensional(r.omega_sorted[i]), nu, rtol=1e-9)

@@ -1,4 +1,4 @@
-"""Tests for the C Runge-Kutta integrator runtime/csrc/ode.c (DOPRI5, DOP853).
+"""Tests for the C Runge-Kutta integrator runtime/native/csrc/ode.c (DOPRI5, DOP853).
 
 ode.c is compiled with cffi (API mode) together with test right-hand sides
 written in C, into a module private to this test session.
@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from runtime.build import _cdef_of_header
+from runtime.native.build import _cdef_of_header
 
-CSRC = Path(__file__).resolve().parents[1] / "runtime" / "csrc"
+CSRC = Path(__file__).resolve().parents[1] / "runtime" / "native" / "csrc"
 
 ODE_OK, ODE_RHS_FAILED, ODE_NONFINITE, ODE_STEP_COLLAPSE = 0, 1, 2, 3
 ODE_MAX_STEPS, ODE_CHECK_FAILED, ODE_BAD_INPUT = 4, 5, 6

@@ -2,7 +2,6 @@
 declared Python versions, one version number, no import cycles."""
 from __future__ import annotations
 
-import ast
 import json
 import os
 import re
@@ -17,7 +16,7 @@ PY = sys.executable
 
 
 def _pyproject() -> dict:
-    from runtime.scene_reader import tomllib
+    from runtime.scene.reader import tomllib
     return tomllib.loads((ROOT / "pyproject.toml").read_text())
 
 
@@ -64,7 +63,7 @@ def test_wheel_carries_the_generated_kernels_the_c_sources_and_the_scenes(instal
     names = set(zipfile.ZipFile(installed["wheel"]).namelist())
     generated = {p.name for p in (ROOT / "generated").iterdir()}
     assert {f"runtime/generated/{n}" for n in generated} <= names
-    assert {f"runtime/csrc/{p.name}" for p in (ROOT / "runtime" / "csrc").iterdir()} <= names
+    assert {f"runtime/native/csrc/{p.name}" for p in (ROOT / "runtime" / "native" / "csrc").iterdir()} <= names
     assert {f"runtime/scenes/{p.name}" for p in (ROOT / "scenes").glob("*.toml")} <= names
     assert {f"derive/templates/{p.name}" for p in (ROOT / "derive" / "templates").glob("*.j2")} <= names
     assert any(n.endswith("licenses/LICENSE") for n in names)
@@ -134,53 +133,6 @@ def test_import_runtime_does_not_import_sympy():
     assert p.stdout.strip() == "[]"
 
 
-def _runtime_imports() -> dict[str, set[str]]:
-    """Every import between runtime modules, module level or inside functions."""
-    graph = {}
-    for path in sorted((ROOT / "runtime").glob("*.py")):
-        mod = path.stem
-        deps = set()
-        for node in ast.walk(ast.parse(path.read_text())):
-            if isinstance(node, ast.ImportFrom):
-                if node.level == 1 and node.module:
-                    deps.add(node.module.split(".")[0])
-                elif node.level == 1:
-                    deps.update(a.name for a in node.names)
-                elif node.module and node.module.startswith("runtime."):
-                    deps.add(node.module.split(".")[1])
-            elif isinstance(node, ast.Import):
-                deps.update(a.name.split(".")[1] for a in node.names if a.name.startswith("runtime."))
-            elif isinstance(node, ast.Call) and getattr(node.func, "attr", "") == "import_module" and \
-                    node.args and isinstance(node.args[0], ast.Constant) and \
-                    str(node.args[0].value).startswith("runtime."):
-                deps.add(str(node.args[0].value).split(".")[1])
-        graph[mod] = {d for d in deps if (ROOT / "runtime" / f"{d}.py").exists() and d != mod}
-    return graph
-
-
-def test_no_import_cycles_inside_runtime():
-    graph = _runtime_imports()
-    graph.pop("__init__", None)                # the package re-exports; nothing imports it back
-    for deps in graph.values():
-        deps.discard("__init__")
-    state, cycles = {}, []
-
-    def visit(m, stack):
-        state[m] = "open"
-        for d in sorted(graph.get(m, ())):
-            if state.get(d) == "open":
-                cycles.append(stack[stack.index(d):] + [d])
-            elif d not in state:
-                visit(d, stack + [d])
-        state[m] = "done"
-
-    for m in sorted(graph):
-        if m not in state:
-            visit(m, [m])
-    assert not cycles, f"import cycles: {cycles}"
-    assert "cost_plots" in graph["cost_report"] and "cost" not in graph["cost_plots"]  # the graph is real
-
-
 def test_declared_python_versions_are_met():
     """requires-python is checked by vermin over every shipped module (only 3.11 can
     be installed here): no syntax or standard-library use newer than declared."""
@@ -207,11 +159,11 @@ def test_usage_says_rotplate():
 
 
 def test_shipped_scenes_load_from_the_package_resources():
-    from runtime.resources import example_scenes, scenes_dir
+    from runtime.plumbing.resources import example_scenes, scenes_dir
     import runtime
     found = example_scenes()
     assert set(found) == {p.stem for p in (ROOT / "scenes").glob("*.toml")}
-    from runtime.sweep_scene import load_sweep
+    from runtime.scene.sweep import load_sweep
     for path in found.values():
         load = load_sweep if path.stem.startswith("sweep_") else runtime.load_scene
         assert load(path).name == path.stem

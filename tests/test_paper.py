@@ -1,5 +1,5 @@
 """The paper reproduced: the report's numbers against the paper's printed
-values (runtime/paper_values.py) with the report's own criteria, and the
+values (runtime/studies/paper/values.py) with the report's own criteria, and the
 figures and commands a reader uses (compare, modes).  The report runs in its
 quick mode (time scenes cut short after the features the paper quotes); the
 full `make paper` is not run here."""
@@ -15,10 +15,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from runtime import paper as P
-from runtime import paper_values as PV
-from runtime.modal import modal
-from runtime.scene import load_scene
+from runtime.studies.paper import report as P
+from runtime.studies.paper import values as PV
+from runtime.vibration.modal import modal
+from runtime.scene.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -157,17 +157,12 @@ def test_compare_overlays_any_time_scenes(tmp_path):
     assert 0.1 < s["runs"][1]["t_stop"] < 0.2
     assert (tmp_path / "c" / "tip.png").stat().st_size > 10_000
     assert load_scene(tmp_path / "c" / "scene_2_torque60_foac.toml").order == "foac"
-    # the module entry point takes the same arguments (it used to accept plate against beam only)
-    q = subprocess.run([sys.executable, "-m", "runtime.compare", "scenes/torque5_hoc.toml", "scenes/torque5_foac.toml",
-                        *sets, "--out", str(tmp_path / "m")], cwd=ROOT, capture_output=True, text=True,
-                       env=dict(os.environ, PYTHONPATH=str(ROOT)))
-    assert q.returncode == 0 and "Traceback" not in q.stderr, q.stderr
     assert _cli("compare", "scenes/torque5_hoc.toml", "--out", str(tmp_path / "x")).returncode == 2
 
 
 def test_tip_figure_labels_a_beam_and_marks_a_stop():
-    from runtime.simulate import simulate
-    from runtime.time_plots import tip_figure
+    from runtime.transient.simulate import simulate
+    from runtime.plots.time import tip_figure
     beam = simulate(load_scene(ROOT / "scenes" / "fig5_beam.toml", changes={"time.t_end": 0.2, "time.n_out": 21}))
     foac = simulate(load_scene(ROOT / "scenes" / "torque60_foac.toml", changes={"time.t_end": 0.3, "time.n_out": 31}))
     ax = tip_figure([beam]).axes[0]
@@ -188,7 +183,7 @@ def test_modes_prints_the_frequency_table(tmp_path):
 
 
 def test_loci_of_a_dimensional_scene_in_hz_against_rpm_and_complete_legend(tmp_path):
-    from runtime.modal_plots import plot_loci
+    from runtime.plots.modal import plot_loci
     dim = tmp_path / "dim.toml"
     dim.write_text('[scene]\nname = "dim"\nkind = "modal"\n[plate]\na = 1.0\nb = 0.5\nh = 0.0025\nrho = 3000.0\n'
                    'E = 70e9\nmu = 0.3\n[modes]\nNx = 3\nNy = 3\n[modal]\nOmega = [0.0, 10.0, 20.0]\nn_freq = 4\n')

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 import runtime
-from runtime.simulate import simulate
+from runtime.transient.simulate import simulate
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 

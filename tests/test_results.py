@@ -16,8 +16,10 @@ import pytest
 import xarray as xr
 
 import runtime
-S = importlib.import_module("runtime.simulate")    # the module (runtime.simulate is also the function)
-from runtime.scene import load_scene, parse_assignments
+import runtime.scene.reader
+S = importlib.import_module("runtime.transient.simulate")    # the module (runtime.simulate is also the function)
+I = importlib.import_module("runtime.transient.integrate")   # the integrators (their pause counts)
+from runtime.scene.scene import load_scene, parse_assignments
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = {"time.t_end": 0.3, "modes.Nx": 2, "modes.Ny": 3}     # a short torque run, 6 modes
@@ -100,7 +102,7 @@ def test_pauses_and_clock_never_change_a_run(method, monkeypatch):
     scene = _small("torque60_hoc.toml", **{"integrator.method": method, "time.t_end": 0.5})
     ref = _fingerprint(S.simulate(scene))
     for steps in (1, 3, 50):
-        monkeypatch.setattr(S, "_pause_steps", lambda J, n=steps: n)
+        monkeypatch.setattr(I, "pause_steps", lambda J, n=steps: n)
         assert _fingerprint(S.simulate(scene)) == ref
     monkeypatch.undo()
     real = S.time.perf_counter
@@ -131,7 +133,7 @@ def test_same_scene_same_bytes_on_a_busy_machine(tmp_path):
 def test_figures_are_the_same_bytes_in_every_format(tmp_path, fmt, magic):
     """[output] format = png | svg | pdf: the figures of the same result written
     twice are the same bytes (no date, no software version, fixed SVG ids)."""
-    from runtime.output import write_result
+    from runtime.transient.output import write_result
     res = S.simulate(_small("torque5_hoc.toml", **{"output.format": fmt, "output.dpi": 100, "time.t_end": 2.2}))
     written = [write_result(res, tmp_path / k, csv=False) for k in ("a", "b")]
     figures = sorted(n for n in written[0] if n.endswith("." + fmt))
@@ -238,4 +240,4 @@ def test_replace_validates_and_nothing_unvalidated_reaches_the_integrator():
         S.simulate(bad)
     # a change of order or modes keeps a scene valid: default effects and zero initial states follow
     foac = sc.replace({"model.order": "foac", "modes.Nx": 3})
-    assert foac.effects == runtime.scene.default_effects("foac") and len(foac.motion.q0) == 9
+    assert foac.effects == runtime.scene.reader.default_effects("foac") and len(foac.motion.q0) == 9

@@ -17,8 +17,8 @@ from pathlib import Path
 import pytest
 
 from derive.effects import EFFECTS, effects_of_order
-from runtime.errors import KernelBuildError, SceneError, SimulationError
-from runtime.scene import (MAX_MODES, Scene, cli_error_exit, load_scene, scene_from_dict)
+from runtime.plumbing.errors import KernelBuildError, SceneError
+from runtime.scene.scene import (MAX_MODES, Scene, load_scene, scene_from_dict)
 
 REPO = Path(__file__).resolve().parents[1]
 SCENE_DIR = REPO / "scenes"
@@ -570,20 +570,23 @@ def test_motion_initial_speed_and_family():
 # ---------------------------------------------------------------------------
 
 
-def test_cli_error_exit_prints_one_line_and_returns_2(capsys):
-    try:
-        scene_from_dict(with_(T, modes__Nx=13), source=SOURCE)
-    except SceneError as e:
-        status = cli_error_exit(e)
+def test_a_bad_scene_is_one_line_on_stderr_and_exit_2(tmp_path, capsys):
+    """The command line's contract for bad input (runtime.cli.main)."""
+    import tomli_w
+
+    from runtime.cli.main import main
+    path = tmp_path / "x.toml"
+    path.write_text(tomli_w.dumps(with_(T, modes__Nx=13)))
+    status = main(["explain", str(path)])
     out, err = capsys.readouterr()
     assert status == 2 and out == ""
-    assert err == ("error: scenes/x.toml: modes.Nx = 13 is out of range: number of modes "
+    assert err == (f"error: {path}: modes.Nx = 13 is out of range: number of modes "
                    "along x Nx must be an integer in 1..12\n")
 
 
 def test_error_classes():
     assert issubclass(SceneError, ValueError)
-    assert issubclass(SimulationError, RuntimeError) and issubclass(KernelBuildError, RuntimeError)
+    assert issubclass(KernelBuildError, RuntimeError)
     err = SceneError("is missing: x", field="plate.a", source="f.toml")
     assert str(err) == "f.toml: plate.a is missing: x"
     again = pickle.loads(pickle.dumps(err))

@@ -8,11 +8,13 @@ import numpy as np
 import pytest
 
 import runtime
-from runtime import build as B
-from runtime import schemes as S
+from runtime.model.configuration import Configuration
+from runtime.model.equations import equations, variant_metadata
+from runtime.native import schemes as S
 
 PLATE = runtime.Plate(a=0.8, b=1.3, h=0.003, rho=2700.0, E=69e9, mu=0.33)
 HUB = runtime.Hub(R=0.3, J_oh=0.7)
+CONFIG = Configuration(PLATE, HUB)
 ORDERS = ("zero", "foac", "hoc")
 
 
@@ -55,10 +57,10 @@ def _close(a, b, rtol, what):
 def test_quadrature_equals_legendre_every_function(order, motion, nx, ny):
     """Both schemes, and the quadrature scheme compiled for the size, evaluate
     the same records: every output agrees to rounding."""
-    ref = runtime.build_model(PLATE, HUB, nx, ny, order=order, motion=motion, scheme="legendre")
-    gen = runtime.build_model(PLATE, HUB, nx, ny, order=order, motion=motion, scheme="quadrature",
+    ref = runtime.build_model(CONFIG, nx, ny, order=order, motion=motion, scheme="legendre")
+    gen = runtime.build_model(CONFIG, nx, ny, order=order, motion=motion, scheme="quadrature",
                               specialize=False)
-    spe = runtime.build_model(PLATE, HUB, nx, ny, order=order, motion=motion, scheme="quadrature",
+    spe = runtime.build_model(CONFIG, nx, ny, order=order, motion=motion, scheme="quadrature",
                               specialize=True)
     assert (ref.scheme, gen.scheme, spe.scheme) == ("legendre", "quadrature", "quadrature")
     assert spe.specialized and not gen.specialized
@@ -72,16 +74,16 @@ def test_quadrature_equals_legendre_every_function(order, motion, nx, ny):
 @pytest.mark.parametrize("order", ORDERS)
 def test_beam_schemes_agree(order):
     beam = runtime.Beam(L=1.1, rhoA=2.5, EI=90.0)
-    ref = runtime.build_model(beam, HUB, 5, 1, order=order, scheme="legendre")
-    spe = runtime.build_model(beam, HUB, 5, 1, order=order, scheme="quadrature")
+    ref = runtime.build_model(Configuration(beam, HUB), 5, 1, order=order, scheme="legendre")
+    spe = runtime.build_model(Configuration(beam, HUB), 5, 1, order=order, scheme="quadrature")
     a, c = _all_outputs(ref, 3), _all_outputs(spe, 3)
     for key in a:
         _close(c[key], a[key], 1e-13, key)
 
 
 def test_scheme_chosen_by_operation_count():
-    data = B.equations("plate")
-    meta = B.variant_metadata("plate", tuple(data["orders"]["hoc"]))
+    data = equations("plate")
+    meta = variant_metadata("plate", tuple(data["orders"]["hoc"]))
     for nx, ny in ((3, 3), (3, 4), (5, 7), (8, 8)):
         ops = S.operation_counts(data, meta, nx, ny)
         assert ops["quadrature"]["free_mass_forces"] < ops["legendre"]["free_mass_forces"]
@@ -96,31 +98,31 @@ def test_scheme_chosen_by_operation_count():
 
 def test_scheme_environment_override(monkeypatch):
     monkeypatch.setenv("ROTPLATE_SCHEME", "legendre")
-    m = runtime.build_model(PLATE, HUB, 2, 2, order="hoc")
+    m = runtime.build_model(CONFIG, 2, 2, order="hoc")
     assert m.scheme == "legendre" and not m.specialized
     monkeypatch.setenv("ROTPLATE_SCHEME", "quadrature")
     monkeypatch.setenv("ROTPLATE_SPECIALIZE", "1")             # a user's default
-    m = runtime.build_model(PLATE, HUB, 2, 3, order="hoc")
+    m = runtime.build_model(CONFIG, 2, 3, order="hoc")
     assert m.scheme == "quadrature" and m.specialized
     monkeypatch.setenv("ROTPLATE_SPECIALIZE", "0")             # the test session's (conftest.py)
-    m = runtime.build_model(PLATE, HUB, 2, 3, order="hoc")
+    m = runtime.build_model(CONFIG, 2, 3, order="hoc")
     assert m.scheme == "quadrature" and not m.specialized
     monkeypatch.delenv("ROTPLATE_SPECIALIZE")
-    assert runtime.build_model(PLATE, HUB, 2, 3, order="hoc").specialized
+    assert runtime.build_model(CONFIG, 2, 3, order="hoc").specialized
 
 
 def test_gauss_grid_is_exact_and_minimal():
     """The grid integrates the pairings exactly with the fewest points: one
     point fewer in either direction breaks the quartic mass term."""
     nx, ny = 3, 4
-    data = B.equations("plate")
-    meta = B.variant_metadata("plate", tuple(data["orders"]["hoc"]))
+    data = equations("plate")
+    meta = variant_metadata("plate", tuple(data["orders"]["hoc"]))
     gx, gz = S.grid(data, meta, nx, ny)
-    ref = runtime.build_model(PLATE, HUB, nx, ny, order="hoc", scheme="legendre")
+    ref = runtime.build_model(CONFIG, nx, ny, order="hoc", scheme="legendre")
     q, qd, Om, _ = _state(ref.J, 5)
     M0 = ref.mass_matrix(q)
     for dgx, dgz, exact in ((0, 0, True), (-1, 0, False), (0, -1, False)):
-        m = runtime.build_model(PLATE, HUB, nx, ny, order="hoc", scheme="quadrature", specialize=False)
+        m = runtime.build_model(CONFIG, nx, ny, order="hoc", scheme="quadrature", specialize=False)
         m.struct.nqx, m.struct.nqz = gx + dgx, gz + dgz
         values = dict(PLATE.kernel_parameters(), R=HUB.R, J_oh=HUB.J_oh)
         tabs = S.tables(data, meta, nx, ny, values, gx + dgx, gz + dgz)
@@ -133,14 +135,14 @@ def test_gauss_grid_is_exact_and_minimal():
 
 
 def _rhs(m, y):
-    from runtime.simulate import _System
+    from runtime.transient.system import System
     import dataclasses
-    from runtime.resources import scenes_dir
+    from runtime.plumbing.resources import scenes_dir
     sc = runtime.load_scene(scenes_dir() / "torque60_foac.toml")
     sc = dataclasses.replace(sc, plate=PLATE, hub=HUB,
                              modes=dataclasses.replace(sc.modes, Nx=m.Nx, Ny=m.Ny),
                              motion=dataclasses.replace(sc.motion, q0=(), qd0=()))
-    s = _System(sc, m)
+    s = System(sc, m)
     code, d = s.rhs(0.3, y)
     return code, d, s.ctx.fail_pivot
 
@@ -150,8 +152,8 @@ def test_constant_mass_block_factored_once(order):
     """zero/foac: the modal mass block is constant; block elimination on the hub
     row gives the Cholesky solution, and a lost effective hub inertia is the
     failing pivot 0."""
-    block = runtime.build_model(PLATE, HUB, 4, 4, order=order)
-    chol = runtime.build_model(PLATE, HUB, 4, 4, order=order, solver="cholesky")
+    block = runtime.build_model(CONFIG, 4, 4, order=order)
+    chol = runtime.build_model(CONFIG, 4, 4, order=order, solver="cholesky")
     assert (block.solver, chol.solver) == ("block", "cholesky")
     J = block.J
     rng = np.random.default_rng(2)
@@ -169,7 +171,7 @@ def test_constant_mass_block_factored_once(order):
 
 
 def test_hoc_mass_block_is_not_constant():
-    m = runtime.build_model(PLATE, HUB, 3, 3, order="hoc")
+    m = runtime.build_model(CONFIG, 3, 3, order="hoc")
     assert m.solver == "cholesky"
 
 
@@ -183,9 +185,10 @@ def test_extended_structures_schemes_agree(body, motion):
     hub = runtime.Hub(R=0.3, J_oh=0.7, setting_angle=25.0)
     tip, damping = runtime.Tip(mass=0.4, inertia=0.01), runtime.Damping(stiffness_proportional=1e-4,
                                                                       mass_proportional=0.05)
-    kw = dict(order="hoc", motion=motion, tip=tip, damping=damping)
-    ref = runtime.build_model(b, hub, nx, ny, scheme="legendre", **kw)
-    spe = runtime.build_model(b, hub, nx, ny, scheme="quadrature", **kw)
+    config = Configuration(b, hub, tip, damping)
+    kw = dict(order="hoc", motion=motion)
+    ref = runtime.build_model(config, nx, ny, scheme="legendre", **kw)
+    spe = runtime.build_model(config, nx, ny, scheme="quadrature", **kw)
     assert ref.structure.endswith("_ext")
     for seed in (0, 1):
         a, c = _all_outputs(ref, seed), _all_outputs(spe, seed)

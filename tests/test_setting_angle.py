@@ -21,21 +21,23 @@ derivation (docs/physics_extensions.md); what is checked here:
 from __future__ import annotations
 
 from dataclasses import replace
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
 import pytest
 import scipy.linalg as sl
 
-from runtime import extensions as X
-from runtime.linear import linear_model
-from runtime.modal import modal
-from runtime.model import build_model, tip_shape
-from runtime.pencil import modal_problem
-from runtime.pencil_ext import ExtendedModalProblem
-from runtime.scene import load_scene
-from runtime.scene_sections import Beam, Hub, Plate
-from runtime.simulate import simulate
+from runtime.model.configuration import Configuration
+from runtime.model.linear import linear_model
+from runtime.model.parts import Beam, Hub, Plate, setting_axis
+from runtime.vibration.modal import modal
+from runtime.model.coefficients import tip_shape
+from runtime.native.kernels import build_model
+from runtime.vibration.pencil import modal_problem
+from runtime.vibration.pencil_ext import ExtendedModalProblem
+from runtime.scene.scene import load_scene
+from runtime.transient.simulate import simulate
 from test_beam import FLAPWISE_DELTA0, WRIGHT_BIR_DELTA0
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
@@ -50,12 +52,14 @@ UNIT = Plate(a=1.0, b=1.0, h=1.0, rho=1.0, E=12.0 * (1 - 0.3 ** 2), mu=0.3)   # 
 
 
 def _effects(beta, drop=(), plate=UNIT, order="foac"):
-    eff = X.resolve(order, plate, Hub(setting_angle=beta), extended=True).effects
+    eff = Configuration(plate, Hub(setting_angle=beta)).resolve(order, extended=True).effects
     return tuple(e for e in eff if e not in drop)
 
 
 def _pencil(beta, drop=(), Nx=5, Ny=7, sigma=1.0, delta=0.0):
-    return ExtendedModalProblem(Nx, Ny, sigma, delta, 0.3, effects=_effects(beta, drop), setting_angle=beta)
+    cb, sb = setting_axis(beta)
+    return ExtendedModalProblem(Nx, Ny, sigma, delta, 0.3, effects=_effects(beta, drop),
+                                extension={"cb": Fraction(cb), "sb": Fraction(sb)}, setting_angle=beta)
 
 
 @pytest.mark.parametrize("sigma,delta", [(1.0, 0.0), (2.0, 2.0)])
@@ -106,8 +110,8 @@ def test_in_width_term_adds_omega_squared_to_rigid_twist():
     Omega^2 of a thin blade in the plane of rotation)."""
     p = Plate(a=0.9, b=0.4, h=0.002, rho=2800.0, E=70e9, mu=0.3)
     hub = Hub(R=0.3, setting_angle=90.0)
-    full = linear_model(p, hub, 4, 2, extended=True)
-    bare = linear_model(p, hub, 4, 2, effects=_effects(90.0, ("width_centrifugal_stiffening",), p),
+    full = linear_model(Configuration(p, hub), 4, 2, extended=True)
+    bare = linear_model(Configuration(p, hub), 4, 2, effects=_effects(90.0, ("width_centrifugal_stiffening",), p),
                         extended=True)
     odd = [j for j in range(8) if j % 2 == 1]                  # s = 1: Y = 2 zeta - 1
     dK = (full.K2 - bare.K2)[np.ix_(odd, odd)]
@@ -115,8 +119,8 @@ def test_in_width_term_adds_omega_squared_to_rigid_twist():
     assert np.max(np.abs((full.K2 - bare.K2)[np.ix_(odd, [0, 2, 4, 6])])) == 0.0   # parity kept
     # at a general angle the in-width term scales with sin(beta)^2
     h30 = Hub(R=0.3, setting_angle=30.0)
-    f30 = linear_model(p, h30, 4, 2, extended=True)
-    b30 = linear_model(p, h30, 4, 2, effects=_effects(30.0, ("width_centrifugal_stiffening",), p),
+    f30 = linear_model(Configuration(p, h30), 4, 2, extended=True)
+    b30 = linear_model(Configuration(p, h30), 4, 2, effects=_effects(30.0, ("width_centrifugal_stiffening",), p),
                        extended=True)
     assert np.max(np.abs((f30.K2 - b30.K2) - 0.25 * (full.K2 - bare.K2))) < 1e-13 * np.max(np.abs(full.M))
 
@@ -124,8 +128,8 @@ def test_in_width_term_adds_omega_squared_to_rigid_twist():
 def test_beam_at_90_degrees_is_the_flapwise_rotating_beam():
     """The beam at beta = 90 against the published flapwise table (Wright et al. 1982
     via Bir 2009, 3 decimals) and its 4-decimal transcription (test_beam.py)."""
-    lm = linear_model(Beam(L=1.0, rhoA=1.0, EI=1.0), Hub(setting_angle=90.0), 8, 1)
-    assert X.structure_of(Beam(1.0, 1.0, 1.0), Hub(setting_angle=90.0)) == "beam_ext"
+    lm = linear_model(Configuration(Beam(L=1.0, rhoA=1.0, EI=1.0), Hub(setting_angle=90.0)), 8, 1)
+    assert Configuration(Beam(1.0, 1.0, 1.0), Hub(setting_angle=90.0)).structure() == "beam_ext"
     for g, ref in WRIGHT_BIR_DELTA0.items():
         w = np.sqrt(sl.eigh(lm.stiffness(g), lm.M, eigvals_only=True)[:3])
         assert np.all(np.abs(w - np.array(ref)) <= 1.0e-3), (g, w, ref)
@@ -143,7 +147,7 @@ def test_frequencies_vary_continuously_with_beta():
     betas = np.arange(0.0, 90.5, 1.0)
 
     def freqs(beta):
-        lm = linear_model(p, Hub(setting_angle=float(beta)), 4, 4, extended=True)
+        lm = linear_model(Configuration(p, Hub(setting_angle=float(beta))), 4, 4, extended=True)
         return np.sqrt(sl.eigh(lm.stiffness(g), lm.M, eigvals_only=True)[:8])
 
     W = np.array([freqs(b) for b in betas])
@@ -158,7 +162,8 @@ def test_frequencies_vary_continuously_with_beta():
     # 1 ulp), so the pencils agree to rounding and the frequencies to the solver's accuracy
     # for the lowest modes of this pencil (about 1e-12 relative).
     assert np.array_equal(freqs(-37.0), freqs(37.0))
-    lm, lm_mirror = (linear_model(p, Hub(setting_angle=b), 4, 4, extended=True) for b in (37.0, 143.0))
+    lm, lm_mirror = (linear_model(Configuration(p, Hub(setting_angle=b)), 4, 4, extended=True)
+                     for b in (37.0, 143.0))
     K, K_mirror = lm.stiffness(g), lm_mirror.stiffness(g)
     assert np.array_equal(lm.M, lm_mirror.M)
     assert np.abs(K_mirror - K).max() <= 8 * np.finfo(float).eps * np.abs(K).max()
@@ -173,7 +178,7 @@ def test_zero_model_diverges_at_0_and_stays_bounded_at_90_degrees():
     flap = load_scene(SCENES / "spinup_flapwise_zero.toml")
     assert "spin_softening" not in flap.effects and flap.hub.setting_angle == 90.0
     chord = replace(flap, hub=replace(flap.hub, setting_angle=0.0))
-    assert "spin_softening" in chord.effects or X.structure_of(chord.body, chord.hub) == "plate"
+    assert "spin_softening" in chord.effects or Configuration(chord.body, chord.hub).structure() == "plate"
     chord = replace(chord, effects=load_scene(SCENES / "spinup_zero.toml").effects)
     rc, rf = simulate(chord), simulate(flap)
     assert rc.status == "diverged" and rc.t_stop < 6.0, rc.message
@@ -194,7 +199,7 @@ def test_centrifugal_twist_turns_the_plate_toward_the_plane_of_rotation():
     Om = 10.0
 
     def edges(beta):
-        lm = linear_model(p, Hub(setting_angle=beta), 3, 4, extended=True)
+        lm = linear_model(Configuration(p, Hub(setting_angle=beta)), 3, 4, extended=True)
         if lm.F2 is None:
             return 0.0, 0.0
         q = np.linalg.solve(lm.stiffness(Om), Om ** 2 * lm.F2)
@@ -217,8 +222,9 @@ def test_symmetric_plate_responds_symmetrically():
     (peak 0.320 m)."""
     base = load_scene(SCENES / "torque60_hoc.toml")
     odd = [j for j in range(12) if j % 4 % 2 == 1]
-    ext_model = build_model(base.body, base.hub, 3, 4, motion="free", extended=True,
-                            effects=X.resolve("hoc", base.body, base.hub, extended=True).effects)
+    config = Configuration(base.body, base.hub)
+    ext_model = build_model(config, 3, 4, motion="free", extended=True,
+                            effects=config.resolve("hoc", extended=True).effects)
     assert set(ext_model.effects) == set(base.effects)
     r_edge, r_centre = simulate(base), simulate(base, model=ext_model)
     assert np.max(np.abs(r_edge.q[:, odd])) > 1e-6
@@ -246,7 +252,7 @@ def test_mirror_image_of_a_motion_is_the_motion_at_minus_beta(beta):
     runs = []
     for b in (beta, -beta):
         sb = replace(s, hub=Hub(setting_angle=b))
-        runs.append(simulate(replace(sb, effects=X.resolve("hoc", sb.body, sb.hub).effects)))
+        runs.append(simulate(replace(sb, effects=Configuration(sb.body, sb.hub).resolve("hoc").effects)))
     odd = [j for j in range(12) if j % 4 % 2 == 1]
     even = [j for j in range(12) if j % 4 % 2 == 0]
     p, m = runs
@@ -265,7 +271,7 @@ def test_free_rotation_conserves_energy_and_momentum_at_a_setting_angle(beta):
     s = load_scene(SCENES / "torque5_hoc.toml")
     s = replace(s, hub=Hub(setting_angle=beta), integrator=replace(s.integrator, rtol=1e-10, atol=1e-12),
                 motion=replace(s.motion, Omega0=1.0, q0=(0.01,) + (0.0,) * 11), time=replace(s.time, t_end=4.0))
-    s = replace(s, effects=X.resolve("hoc", s.body, s.hub).effects)
+    s = replace(s, effects=Configuration(s.body, s.hub).resolve("hoc").effects)
     r = simulate(s)
     assert r.status == "ok"
     for name in ("power_balance", "energy_drift", "momentum_drift"):
@@ -294,10 +300,10 @@ def test_beam_spin_up_at_a_setting_angle_follows_its_quasi_static_lag():
     which the larger chordwise softening amplifies (measured 0.41)."""
     from test_beam import KANE, hermite_fe, kane_speed
     beta = 60.0
-    cb = X.setting_axis(beta)[0]
+    cb = setting_axis(beta)[0]
     s = load_scene(SCENES / "beam_kane_foac.toml")
     s = replace(s, hub=Hub(setting_angle=beta))
-    s = replace(s, effects=X.resolve("foac", s.body, s.hub).effects)
+    s = replace(s, effects=Configuration(s.body, s.hub).resolve("foac").effects)
     r = simulate(s)
     assert r.status == "ok" and all(c["passed"] for c in r.checks.values()), r.warnings
     K, M, G, F = hermite_fe(KANE["L"], 1.2, 1.4e4, 0.0, ne=40)

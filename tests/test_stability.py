@@ -17,9 +17,10 @@ from scipy.optimize import brentq
 
 import runtime
 from derive.effects import effects_of_order
-from runtime.linear import linear_model
-from runtime.scene import Modes
-from runtime.simulate import simulate
+from runtime.model.configuration import Configuration
+from runtime.model.linear import linear_model
+from runtime.scene.scene import Modes
+from runtime.transient.simulate import simulate
 
 SCENES = Path(__file__).resolve().parent.parent / "scenes"
 
@@ -106,7 +107,7 @@ def test_long_free_rotation_energy_drift_grows_at_most_linearly():
 
 
 def _first_frequency(s) -> float:
-    lm = linear_model(s.plate, s.hub, s.modes.Nx, s.modes.Ny, order="zero")
+    lm = linear_model(Configuration(s.plate, s.hub), s.modes.Nx, s.modes.Ny, order="zero")
     return float(np.sqrt(sl.eigh(lm.K0, lm.M, eigvals_only=True)[0]))
 
 
@@ -223,7 +224,7 @@ PROPERTY = settings(max_examples=25, deadline=None, suppress_health_check=[Healt
 @PROPERTY
 @given(plate=plates, hub=hubs, seed=st.integers(0, 2**31 - 1))
 def test_hoc_mass_matrix_is_spd_and_power_balance_holds(plate, hub, seed):
-    m = runtime.build_model(plate, hub, 2, 3, order="hoc")
+    m = runtime.build_model(Configuration(plate, hub), 2, 3, order="hoc")
     rng = np.random.default_rng(seed)
     q = rng.normal(size=m.J) * 0.2 * plate.a        # up to large deflection
     qd = rng.normal(size=m.J) * plate.a

@@ -18,12 +18,12 @@ import pandas as pd
 import pytest
 
 import runtime
-from runtime.scene import load_scene
-from runtime.sweep_scene import SweepScene, load_sweep, point_id
+from runtime.scene.scene import load_scene
+from runtime.scene.sweep import SweepScene, load_sweep, point_id
 
 distributed = pytest.importorskip("distributed")
-SW = importlib.import_module("runtime.sweep")
-S = importlib.import_module("runtime.simulate")
+SW = importlib.import_module("runtime.studies.sweep")
+S = importlib.import_module("runtime.transient.simulate")
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY_BASE = {"modes.Nx": 2, "modes.Ny": 2, "time.t_end": 0.2, "output.plots": False}
@@ -265,7 +265,7 @@ def test_sweep_on_a_scheduler_and_worker_started_as_processes(tmp_path):
 
 
 def test_campbell_crossings_are_where_a_locus_meets_an_excitation_line():
-    from runtime.sweep_plots import campbell_crossings
+    from runtime.plots.sweep import campbell_crossings
     rpm = np.linspace(0.0, 600.0, 7)
     hz = np.column_stack([np.full(7, 5.0), 2.0 + rpm / 60.0 * 0.5])      # a flat and a rising locus
     xs = campbell_crossings(rpm, hz, 2)
@@ -305,7 +305,7 @@ def test_a_modal_sweep_over_the_hub_ratio_gives_a_veering_map(tmp_path, client):
 
 @pytest.mark.parametrize("name", ["sweep_validity_map", "sweep_campbell", "sweep_kane_divergence"])
 def test_shipped_sweeps_load_and_round_trip(name, tmp_path):
-    from runtime.sweep_scene import sweep_from_dict
+    from runtime.scene.sweep import sweep_from_dict
     sw = load_sweep(ROOT / "scenes" / f"{name}.toml")
     assert sw.name == name and len(sw.points) > 10
     (tmp_path / "s.toml").write_text(sw.to_toml())

@@ -23,11 +23,12 @@ import pytest
 import scipy.linalg as sl
 from scipy.optimize import brentq
 
-from runtime import extensions as X
-from runtime.linear import linear_model
-from runtime.scene import load_scene
-from runtime.scene_sections import Beam, Hub, Plate, Tip
-from runtime.simulate import simulate
+from derive.effects import EFFECTS
+from runtime.model.configuration import Configuration
+from runtime.model.linear import linear_model
+from runtime.model.parts import Beam, Hub, Plate, Tip, setting_axis
+from runtime.scene.scene import load_scene
+from runtime.transient.simulate import simulate
 
 SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
@@ -53,12 +54,12 @@ def test_the_frequency_equation_gives_the_cantilever_without_a_tip():
 def test_nonrotating_beam_with_tip_mass_against_the_frequency_equation(r):
     """omega_k = L_k^2 (dimensionless, T* = sqrt(rhoA L^4 / EI)) for the first five
     roots, 12 modes: agreement better than 1e-5 (measured <= 1e-6)."""
-    lm = linear_model(Beam(L=1.0, rhoA=1.0, EI=1.0), Hub(), 12, 1, tip=Tip(mass=r))
+    lm = linear_model(Configuration(Beam(L=1.0, rhoA=1.0, EI=1.0), Hub(), Tip(mass=r)), 12, 1)
     w = np.sqrt(sl.eigh(lm.K0, lm.M, eigvals_only=True)[:5])
     lam = tip_mass_roots(r)
     assert np.all(np.abs(w / lam ** 2 - 1) < 1e-5), (w, lam ** 2)
     # a heavier tip lowers every frequency (the tip is a mass, not a stiffness)
-    w0 = np.sqrt(sl.eigh(*(lambda m: (m.K0, m.M))(linear_model(Beam(1.0, 1.0, 1.0), Hub(), 12, 1)),
+    w0 = np.sqrt(sl.eigh(*(lambda m: (m.K0, m.M))(linear_model(Configuration(Beam(1.0, 1.0, 1.0), Hub()), 12, 1)),
                          eigvals_only=True)[:5])
     assert np.all(w < w0)
 
@@ -101,8 +102,8 @@ def test_rotating_beam_with_tip_body_against_finite_elements(beta, R):
     mass) and rotary inertia, model (10 modes) against 60 Hermite elements, at
     gamma = 0..10: agreement better than 2e-6."""
     m, I = 0.5, 0.01
-    lm = linear_model(Beam(L=1.0, rhoA=1.0, EI=1.0), Hub(R=R, setting_angle=beta), 10, 1, tip=Tip(m, I))
-    cb2 = X.setting_axis(beta)[0] ** 2
+    lm = linear_model(Configuration(Beam(L=1.0, rhoA=1.0, EI=1.0), Hub(R=R, setting_angle=beta), Tip(m, I)), 10, 1)
+    cb2 = setting_axis(beta)[0] ** 2
     K, M, G, S = hermite_fe_tip(1.0, 1.0, 1.0, R, m, I, cb2)
     for g in (0.0, 2.0, 5.0, 10.0):
         ev = sl.eigh(lm.stiffness(g), lm.M, eigvals_only=True)[:4]
@@ -120,9 +121,10 @@ def test_plate_with_one_mode_across_the_width_is_the_beam_with_a_tip():
     tip = Tip(mass=0.3, inertia=0.004)
     for beta in (0.0, 60.0):
         hub = Hub(R=0.2, setting_angle=beta)
-        eff = [e for e in X.resolve("foac", p, hub, tip).effects if X.EFFECTS[e].family != "setting_angle"]
-        lp = linear_model(p, hub, 6, 1, tip=tip, effects=eff)
-        lb = linear_model(beam, hub, 6, 1, tip=tip)
+        eff = [e for e in Configuration(p, hub, tip).resolve("foac").effects
+               if EFFECTS[e].family != "setting_angle"]
+        lp = linear_model(Configuration(p, hub, tip), 6, 1, effects=eff)
+        lb = linear_model(Configuration(beam, hub, tip), 6, 1)
         for A, B in ((lp.M, lb.M), (lp.K0, lb.K0), (lp.K2, lb.K2)):
             assert np.max(np.abs(A - B)) <= 1e-13 * np.max(np.abs(B))
 
@@ -134,7 +136,7 @@ def test_free_rotation_with_a_tip_body_conserves_energy_and_momentum():
     s = replace(s, hub=Hub(setting_angle=30.0), tip=Tip(mass=0.4, inertia=2e-3),
                 motion=replace(s.motion, Omega0=1.0), time=replace(s.time, t_end=4.0, n_out=801),
                 integrator=replace(s.integrator, rtol=1e-10, atol=1e-12))
-    s = replace(s, effects=X.resolve("hoc", s.body, s.hub, s.tip).effects)
+    s = replace(s, effects=Configuration(s.body, s.hub, s.tip).resolve("hoc").effects)
     assert {"tip_inertia", "tip_rotary_inertia", "tip_foreshortening", "tip_foreshortening_coriolis"} <= set(s.effects)
     r = simulate(s)
     assert r.status == "ok"
@@ -144,5 +146,5 @@ def test_free_rotation_with_a_tip_body_conserves_energy_and_momentum():
     assert np.ptp(r.E[free]) / r.E[free][0] < 1e-7
     assert np.ptp(r.H[free]) / np.max(np.abs(r.H)) < 1e-9
     # the tip mass makes the response different from the bare plate's
-    bare = simulate(replace(s, tip=None, effects=X.resolve("hoc", s.body, s.hub).effects))
+    bare = simulate(replace(s, tip=None, effects=Configuration(s.body, s.hub).resolve("hoc").effects))
     assert abs(r.peak_tip[0] - bare.peak_tip[0]) > 0.05 * bare.peak_tip[0]

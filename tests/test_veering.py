@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 
 import runtime  # noqa: F401
-from runtime import veering as V
-from runtime.modal import StandardPencil, modal, modal_problem, modal_sweep
-from runtime.scene import load_scene
+from runtime.vibration import veering as V
+from runtime.vibration.modal import StandardPencil, modal, modal_problem, modal_sweep
+from runtime.scene.scene import load_scene
 
 REPO = Path(__file__).resolve().parents[1]
 

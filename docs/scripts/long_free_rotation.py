@@ -14,9 +14,9 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
 
 import runtime  # noqa: E402
-from runtime.figures import PAGE, figure_bytes, new_figure, style  # noqa: E402
-from runtime.files import write_bytes, write_text  # noqa: E402
-from runtime.simulate import simulate  # noqa: E402
+from runtime.plots.figures import PAGE, figure_bytes, new_figure, style  # noqa: E402
+from runtime.io.files import write_bytes, write_text  # noqa: E402
+from runtime.transient.simulate import simulate  # noqa: E402
 
 
 def main():

@@ -1,0 +1,196 @@
+"""The study commands: ``rotplate cost``, ``sweep``, ``compare``, ``paper``.
+
+Each turns its options into plain values, checks the output folder before
+any work, calls the study (:mod:`runtime.studies`), writes its report and
+prints what it found; the exit status is 0, or ``128 + N`` after stop signal N.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..io.outdir import output_problem, path_problem
+from ..plumbing.errors import UsageError
+from ..plumbing.signals import StopFlag, exit_status, signal_name, stop_requests
+from .common import ready_cache, scene_of, scene_path, output_folder
+
+
+def _log(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------
+# cost
+
+
+def cmd_cost(args) -> int:
+    """``rotplate cost SCENE [--out DIR] [--tolerance TOL] [--output peak|rms] [--quick]
+    [--jobs N] [--repeats N]``: the ladder's files (:meth:`CostReport.write`) as one
+    set, the table and the advice."""
+    from ..studies.cost.ladder import OUTPUTS
+    from ..studies.cost.study import cost
+
+    scene = scene_of(args, "time", "`cost`")
+    out = output_folder(args, scene, default=Path(f"{scene.output.dir}_cost"))
+    ready_cache()
+    report = cost(scene, tolerance=args.tolerance, output=args.output, quick=args.quick, repeats=args.repeats,
+                  jobs=args.jobs, log=_log)
+    files = report.write(out)
+    m = report.machine
+    print(f"{scene.name}: cost ladder ({len(report.ladder_runs)} configurations, {report.elapsed:.0f} s) on "
+          f"{m['cpu']}, {m['cores']} cores; wall = median integration time of up to {report.repeats} runs; "
+          f"median CPU share {report.cpu_share:.2f}")
+    if report.timing_warning:
+        print(report.timing_warning, file=sys.stderr)
+    print(report.table())
+    print()
+    if report.advice is not None:
+        print("advice: " + report.advice.text())
+    else:
+        print("cheapest configuration per tolerance (error + reference uncertainty <= tolerance):")
+        for output_ in OUTPUTS:
+            for t in (1e-2, 1e-3, 1e-4, 1e-6):
+                print("  " + report.cheapest(t, output_).text())
+    if report.scaling:
+        ex = report.scaling.exponents
+        print("rhs time ~ J^p: " + ", ".join(f"{o} p = {e['rhs_time']:.2f}" for o, e in ex.items()))
+    print(f"wrote {len(files)} files to {out}")
+    if report.stop_signal is not None:
+        print(f"stopped by {signal_name(report.stop_signal)}: the ladder is incomplete", file=sys.stderr)
+        return exit_status(report.stop_signal)
+    return 0
+
+
+# ---------------------------------------------------------------------------
+# sweep
+
+
+def cmd_sweep(args) -> int:
+    """``rotplate sweep SWEEP.toml [--out DIR] [--scheduler ADDRESS | --workers N] [--set ...]``."""
+    from ..io.provenance import command_line
+    from ..scene.scene import parse_assignments
+    from ..scene.sweep import load_sweep
+    from ..studies.sweep import sweep
+
+    path = scene_path(args, "`sweep`", positional="sweep")
+    ready_cache()
+    sw = load_sweep(path, changes=parse_assignments(args.changes), max_points=args.max_points)
+    out = Path(args.out) if args.out else sw.out_dir
+    problem = output_problem(out, marker=("points.csv", "scene.toml"))
+    if problem:
+        raise UsageError(f"{'--out ' + args.out if args.out else sw.source + ': output.dir = ' + str(out)} {problem}")
+    client = None
+    if args.scheduler:
+        from distributed import Client
+        try:
+            client = Client(args.scheduler, timeout="10s")
+        except (OSError, TimeoutError) as e:
+            raise UsageError(f"--scheduler {args.scheduler}: cannot connect ({' '.join(str(e).split())})") from None
+    flag = StopFlag()
+    try:
+        res = sweep(sw, client, out=out, workers=args.workers, progress=not args.quiet, stop=flag,
+                    log=_log, command=command_line())
+    finally:
+        if client is not None:
+            client.close()
+    counts = {}
+    for r in res.rows:
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    print(f"{sw.name}: {res.status}; {len(res.rows)} points (" + ", ".join(f"{n} {s}" for s, n in counts.items())
+          + f"), {res.computed} computed now")
+    print(f"  wrote {out / 'points.csv'} and {res.computed} point folders under {out / 'points'}")
+    if res.stop_signal:
+        return exit_status(res.stop_signal)
+    return 0
+
+
+# ---------------------------------------------------------------------------
+# compare
+
+
+def cmd_compare(args) -> int:
+    """``rotplate compare SCENE ... [--example NAME ...] [--set K=V ...] [--out DIR] [--title T]``:
+    checks every scene and the output folder before any work, runs the scenes,
+    writes the comparison as one set, prints the runs and the differences."""
+    from ..plumbing.resources import example_path
+    from ..scene.scene import load_scene, parse_assignments
+    from ..studies.compare import compare_scenes
+    from ..transient.simulate import simulate
+
+    changes = parse_assignments(list(args.changes or []))
+    paths = list(args.scenes or [])
+    for name in args.examples or []:
+        try:
+            paths.append(example_path(name))
+        except KeyError:
+            raise UsageError(f"--example {name!r} is not a shipped scene; `rotplate examples` lists them") from None
+    if len(paths) < 2:
+        raise UsageError("`compare` needs at least two time scenes (files or --example NAME)")
+    scenes = [load_scene(p, kind="time", command="`compare`", changes=changes) for p in paths]
+    default = Path("out") / ("compare_" + "_".join(sc.name for sc in scenes))[:200]
+    out, what = (Path(args.out), f"--out {args.out}") if args.out is not None else \
+        (default, f"default output folder {default}")
+    why = output_problem(out)
+    if why:
+        raise UsageError(f"{what} {why}")
+    ready_cache()
+    flag = StopFlag()
+    with stop_requests(flag):
+        results = []
+        for sc in scenes:
+            results.append(simulate(sc, stop=flag))
+            if flag:
+                break
+        cmp = compare_scenes(scenes[:len(results)], results)
+        files = cmp.write(out, title=args.title, stop=flag)
+    for res in results:
+        peak, t_peak = res.peak_tip
+        where = "|w(a, b/2)|" if res.scene.body.structure == "plate" else "|w(L)|"
+        print(f"{res.scene.name}: {res.status}" + (f" - {res.message}" if res.message else ""))
+        print(f"  model {res.scene.order}, {res.scene.modes.Nx}x{res.scene.modes.Ny} modes; "
+              f"peak {where} = {peak:.5g} m at t = {t_peak:.4g} s")
+        for w in res.warnings:
+            print(f"  {w}")
+    for d in cmp.differences():
+        print(f"{d['scene']} against {d['against']}: peak ratio {d['peak_ratio']:.4g}, largest tip difference "
+              f"{d['max_tip_difference_m']:.3g} m over t in [0, {d['common_interval_s'][1]:.4g}] s")
+    print(f"wrote {len(files)} files to {out}")
+    return exit_status(flag.signum) if flag else 0
+
+
+# ---------------------------------------------------------------------------
+# paper
+
+
+def cmd_paper(args) -> int:
+    """``rotplate paper [--out DIR] [--quick] [--jobs N] [--format F] [--dpi N] [--docs FILE.md]``."""
+    from ..io.provenance import command_line
+    from ..studies.paper.report import paper_report
+
+    out = Path(args.out)
+    why = output_problem(out)
+    if why:
+        raise UsageError(f"--out {args.out} {why}")
+    if args.docs:
+        docs = Path(args.docs)
+        figs = docs.parent / "figures" / "paper"
+        if docs.is_dir():
+            raise UsageError(f"--docs {args.docs} is a directory: give a Markdown file name")
+        why = path_problem(docs.parent if str(docs.parent) else Path(".")) or output_problem(figs)
+        if why:
+            raise UsageError(f"--docs {args.docs}: {why}")
+    ready_cache()
+    report = paper_report(quick=args.quick, jobs=args.jobs, fmt=args.format, dpi=args.dpi,
+                          log=_log, command=command_line())
+    files = report.write(out)
+    if args.docs:
+        md = Path(args.docs)
+        report.write_docs(md, md.parent / "figures" / "paper")
+        print(f"wrote {md} and its figures in {md.parent / 'figures' / 'paper'}")
+    judged = [r for r in report.rows if r.agrees is not None]
+    print(f"paper: {sum(bool(r.agrees) for r in judged)} of {len(judged)} comparisons agree "
+          f"({report.made['wall_time_s']:.1f} s)")
+    for r in report.disagreements:
+        print(f"  does not agree: {r.section} {r.item}: paper {r.paper}, rotplate {r.rotplate}")
+    print(f"wrote {len(files)} files to {out} (report.md)")
+    return 0

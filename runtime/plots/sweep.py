@@ -1,0 +1,285 @@
+"""Pictures of a sweep, chosen by what was swept.
+
+Time-domain sweeps (the response is the peak tip deflection):
+
+* one numeric axis: ``response.<fmt>``, the response against the parameter,
+  one line per model order when ``model.order`` is an axis, diverged points
+  marked where they stopped;
+* two numeric axes: ``map_<order>.<fmt>``, a map of the response; with
+  ``model.order`` as a third axis and ``hoc`` among its values, every lower
+  order gets ``departure_<order>.<fmt>``: its relative departure from ``hoc``,
+  diverged cells hatched and the 1 % contour drawn.
+
+Modal sweeps:
+
+* over ``modal.Omega`` (spins in rad/s, one per point): ``campbell.<fmt>``,
+  frequencies in Hz against spin in rpm with the excitation lines 1P..nP and
+  their crossings with the frequencies marked (resonance candidates);
+* over any other field with a sweep in ``gamma`` at each point:
+  ``veering_map.<fmt>``, the veering events (their ``gamma``) against the
+  parameter, mild and abrupt veering and exact crossings told apart.
+
+``<fmt>`` and the resolution are the sweep's ``[output] format`` and ``dpi``.
+The figures are drawn from the sweep's table (and, for a response against a
+hub speed, the body's first natural frequency, which the study computes):
+nothing is computed here.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .figures import COLUMN, figure_bytes, new_figure, style
+
+__all__ = ["sweep_figures", "campbell_crossings", "field_label", "DEPARTURE", "SPIN_FIELDS"]
+
+#: The relative departure from hoc drawn as a contour on the maps.
+DEPARTURE = 0.01
+_ORDER_STYLE = {"zero": ("#D55E00", ":"), "foac": ("#0072B2", "--"), "hoc": ("k", "-")}
+#: Fields that are a hub speed [rad/s]: a response against them is read against the body's first frequency.
+SPIN_FIELDS = ("motion.Omega_s", "motion.Omega", "motion.Omega1")
+
+
+def field_label(name: str) -> str:
+    """Axis label of a scene field, with its unit: ``motion.tau0`` -> ``tau0 [N m] (motion.tau0)``."""
+    from ..scene.sections import BEAM_TEXT, PARAMETER_TEXT, PLATE_TEXT
+    section, key = name.split(".", 1)
+    texts = {"motion": PARAMETER_TEXT, "plate": PLATE_TEXT, "beam": BEAM_TEXT,
+             "hub": {"R": "hub radius R [m]", "J_oh": "hub moment of inertia J_oh [kg m^2]"},
+             "modal": {"Omega": "spin Omega [rad/s]", "sigma": "aspect ratio sigma = a/b",
+                       "delta": "hub ratio delta = R/a", "mu": "Poisson ratio mu"}}.get(section, {})
+    return f"{texts[key]} ({name})" if key in texts else name
+
+
+def _numeric(axis) -> bool:
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in axis.values)
+
+
+def sweep_figures(result, first_frequency: float | None = None) -> dict[str, bytes]:
+    """The pictures that fit the sweep ``result`` (a :class:`runtime.studies.sweep.SweepResult`),
+    as ``{file name: bytes}`` in the sweep's format; ``first_frequency`` [rad/s]: the
+    body's first natural frequency at rest, drawn on a response against a hub speed."""
+    sw = result.sweep
+    df = result.to_dataframe()
+    with style():
+        figures = _modal_figures(sw, df) if sw.base.kind == "modal" else _time_figures(sw, df, first_frequency)
+    return {f"{name}.{sw.format}": figure_bytes(fig, sw.format, sw.dpi) for name, fig in figures.items()}
+
+
+# ---------------------------------------------------------------------------
+# time-domain sweeps
+
+
+def _time_figures(sw, df, first_frequency) -> dict:
+    orders = [a for a in sw.axes if a.field == "model.order"]
+    params = [a for a in sw.axes if a.field != "model.order" and _numeric(a)]
+    if sw.mode != "grid" or len(params) + len(orders) != len(sw.axes) or not params:
+        return {}
+    if len(params) == 1:
+        first = first_frequency if params[0].field in SPIN_FIELDS else None
+        return {"response": _response(sw, df, params[0], orders[0] if orders else None, first)}
+    if len(params) == 2:
+        out = {}
+        by_order = list(orders[0].values) if orders else [sw.base.order]
+        for order in by_order:
+            sel = df[df["model.order"] == order] if orders else df
+            out[f"map_{order}"] = _map(sw, sel, params, f"peak tip deflection, {order}")
+        if orders and "hoc" in by_order:
+            ref = df[df["model.order"] == "hoc"]
+            for order in by_order:
+                if order != "hoc":
+                    out[f"departure_{order}"] = _departure(sw, df[df["model.order"] == order], ref, params,
+                                                               order)
+        return out
+    return {}
+
+
+def _response(sw, df, axis, order_axis, first):
+    """Response against the parameter; a diverged point is marked on the top edge
+    (its peak, taken where the run stopped, would swamp the scale)."""
+    fig, ax = new_figure(COLUMN, 2.8)
+    orders = list(order_axis.values) if order_axis else [sw.base.order]
+    ok_peaks = df.loc[df["status"] == "ok", "peak_tip_deflection"].to_numpy(float)
+    top = 1.25 * float(np.nanmax(ok_peaks)) if ok_peaks.size else 1.0
+    marked = False
+    for order in orders:
+        sel = df[df["model.order"] == order] if order_axis else df
+        sel = sel.sort_values(axis.field)
+        color, ls = _ORDER_STYLE.get(order, ("0.4", "-"))
+        ok = (sel["status"] == "ok").to_numpy()
+        x, y = sel[axis.field].to_numpy(float), sel["peak_tip_deflection"].to_numpy(float)
+        ax.plot(x[ok], y[ok], ls, color=color, marker="o", ms=3, label=order)
+        bad = (sel["status"] == "diverged").to_numpy()
+        if bad.any():
+            ax.plot(x[bad], np.full(bad.sum(), 0.97 * top), "x", color=color, ms=6, mew=1.5, clip_on=False,
+                    label=f"{order} diverged")
+            marked = True
+    if first is not None:
+        ax.axvline(first, color="#009E73", lw=1.0, ls="-.",
+                   label=f"first natural frequency at rest, {first:.3g} rad/s")
+    ax.set(xlabel=field_label(axis.field), ylabel="peak tip deflection [m]", title=f"{sw.name}: response",
+           ylim=(0, top))
+    ax.legend(fontsize=6.5)
+    if not marked:
+        ax.text(0.99, 0.01, "no point diverged", transform=ax.transAxes, ha="right", va="bottom", fontsize=6.5)
+    return fig
+
+
+def _grid(sel, params, column):
+    xs = sorted(set(sel[params[0].field]))
+    ys = sorted(set(sel[params[1].field]))
+    Z = np.full((len(ys), len(xs)), np.nan)
+    S = np.empty((len(ys), len(xs)), dtype=object)
+    for _, r in sel.iterrows():
+        i, j = ys.index(r[params[1].field]), xs.index(r[params[0].field])
+        Z[i, j] = r[column] if column in r else np.nan
+        S[i, j] = r["status"]
+    return np.array(xs, float), np.array(ys, float), Z, S
+
+
+def _edges(v):
+    if v.size == 1:
+        return np.array([v[0] - 0.5, v[0] + 0.5])
+    mid = (v[1:] + v[:-1]) / 2
+    return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
+
+
+def _hatch(ax, xs, ys, S, label="diverged"):
+    from matplotlib.patches import Rectangle
+    ex, ey = _edges(xs), _edges(ys)
+    first = True
+    for i in range(len(ys)):
+        for j in range(len(xs)):
+            if S[i, j] not in ("ok", None):
+                ax.add_patch(Rectangle((ex[j], ey[i]), ex[j + 1] - ex[j], ey[i + 1] - ey[i], fill=False,
+                                       hatch="///", edgecolor="#D55E00", lw=0, label=label if first else None))
+                first = False
+    return not first
+
+
+def _map(sw, sel, params, title):
+    xs, ys, Z, S = _grid(sel, params, "peak_tip_deflection")
+    fig, ax = new_figure(COLUMN, 3.0)
+    Zm = np.where(S == "ok", Z, np.nan)
+    m = ax.pcolormesh(_edges(xs), _edges(ys), Zm, cmap="viridis", shading="flat")
+    fig.colorbar(m, ax=ax, label="peak tip deflection [m]")
+    if _hatch(ax, xs, ys, S):
+        ax.legend(loc="upper right", fontsize=6.5)
+    ax.grid(False)
+    ax.set(xlabel=field_label(params[0].field), ylabel=field_label(params[1].field), title=f"{sw.name}: {title}")
+    return fig
+
+
+def _departure(sw, sel, ref, params, order):
+    import matplotlib.colors as mcolors
+    xs, ys, Z, S = _grid(sel, params, "peak_tip_deflection")
+    _, _, Zr, Sr = _grid(ref, params, "peak_tip_deflection")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rel = np.abs(Z - Zr) / np.abs(Zr)
+    ok = (S == "ok") & (Sr == "ok")
+    rel = np.where(ok, rel, np.nan)
+    fig, ax = new_figure(COLUMN, 3.0)
+    finite = rel[np.isfinite(rel) & (rel > 0)]
+    lo = max(float(finite.min()), 1e-8) if finite.size else 1e-6
+    hi = max(float(finite.max()), lo * 10) if finite.size else 1.0
+    m = ax.pcolormesh(_edges(xs), _edges(ys), np.maximum(rel, lo), cmap="magma_r", shading="flat",
+                      norm=mcolors.LogNorm(vmin=lo, vmax=hi))
+    fig.colorbar(m, ax=ax, label=f"|peak({order}) - peak(hoc)| / peak(hoc)")
+    handles = []
+    if np.isfinite(rel).sum() >= 4 and xs.size > 1 and ys.size > 1 and np.nanmin(rel) < DEPARTURE < np.nanmax(rel):
+        X, Y = np.meshgrid(xs, ys)
+        cs = ax.contour(X, Y, rel, levels=[DEPARTURE], colors="w", linewidths=1.5)
+        ax.clabel(cs, fmt={DEPARTURE: f"{DEPARTURE:.0%}"}, fontsize=6.5)
+        from matplotlib.lines import Line2D
+        handles.append(Line2D([], [], color="w", lw=1.5, label=f"{DEPARTURE:.0%} departure from hoc"))
+    if _hatch(ax, xs, ys, S, label=f"{order} diverged"):
+        from matplotlib.patches import Patch
+        handles.append(Patch(fill=False, hatch="///", edgecolor="#D55E00", label=f"{order} diverged"))
+    if handles:
+        ax.legend(handles=handles, loc="upper right", fontsize=6.5, facecolor="0.6", frameon=True)
+    ax.grid(False)
+    ax.set(xlabel=field_label(params[0].field), ylabel=field_label(params[1].field),
+           title=f"{sw.name}: where {order} departs from hoc")
+    return fig
+
+
+# ---------------------------------------------------------------------------
+# modal sweeps
+
+
+def _modal_figures(sw, df) -> dict:
+    if len(sw.axes) != 1:
+        return {}
+    axis = sw.axes[0]
+    if axis.field == "modal.Omega" and "nu_1_hz" in df.columns:
+        return {"campbell": _campbell(sw, df)}
+    if _numeric(axis) and (df["n_spins"] > 1).all():
+        return {"veering_map": _veering_map(sw, df, axis)}
+    return {}
+
+
+def campbell_crossings(rpm: np.ndarray, hz: np.ndarray, n_max: int) -> list[tuple[int, int, float, float]]:
+    """Where frequency locus k (Hz, against spin in rpm) meets the excitation line
+    ``n P``: ``f = n rpm / 60``.  Returns ``[(n, k, rpm, Hz)]`` by linear
+    interpolation between the swept spins."""
+    out = []
+    for n in range(1, n_max + 1):
+        line = n * rpm / 60.0
+        for k in range(hz.shape[1]):
+            d = hz[:, k] - line
+            for i in np.flatnonzero(d == 0.0):              # on a swept spin exactly
+                out.append((n, k + 1, float(rpm[i]), float(hz[i, k])))
+            for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0):
+                s = d[i] / (d[i] - d[i + 1])
+                r = rpm[i] + s * (rpm[i + 1] - rpm[i])
+                out.append((n, k + 1, float(r), float(n * r / 60.0)))
+    return out
+
+
+def _campbell(sw, df):
+    df = df.sort_values("modal.Omega")
+    rpm = df["modal.Omega"].to_numpy(float) * 60.0 / (2 * math.pi)
+    cols = sorted((c for c in df.columns if c.startswith("nu_") and c.endswith("_hz")),
+                  key=lambda c: int(c.split("_")[1]))
+    hz = df[cols].to_numpy(float)
+    fig, ax = new_figure(COLUMN, 3.0)
+    for k in range(hz.shape[1]):
+        ax.plot(rpm, hz[:, k], "-", lw=1.1, label=f"mode {k + 1}" if k < 8 else None)
+    top = float(np.nanmax(hz)) * 1.05
+    n_max = int(math.ceil(top / (rpm[-1] / 60.0))) if rpm[-1] > 0 else 0
+    n_max = min(max(n_max, 1), 40)
+    for n in range(1, n_max + 1):
+        ax.plot(rpm, n * rpm / 60.0, color="0.6", lw=0.6, ls="--", zorder=0)
+        r_end = min(rpm[-1], top * 60.0 / n)
+        ax.text(r_end, n * r_end / 60.0, f"{n}P", fontsize=6, color="0.4", ha="left", va="bottom")
+    xs = campbell_crossings(rpm, hz, n_max)
+    if xs:
+        ax.plot([x[2] for x in xs], [x[3] for x in xs], "o", mfc="none", mec="#D55E00", ms=4,
+                label=f"crossings with nP ({len(xs)})")
+    ax.set(xlim=(rpm[0], rpm[-1]), ylim=(0, top), xlabel="spin [rpm]", ylabel="natural frequency [Hz]",
+           title=f"{sw.name}: Campbell diagram")
+    ax.legend(fontsize=6, ncol=2, loc="upper left")
+    return fig
+
+
+def _veering_map(sw, df, axis):
+    fig, ax = new_figure(COLUMN, 3.0)
+    styles = {"mild": ("o", "#0072B2"), "abrupt": ("s", "#D55E00"), "crossing": ("x", "k")}
+    seen = set()
+    for _, r in df.iterrows():
+        for item in filter(None, str(r.get("event_list", "") or "").split("; ")):
+            words = item.split()
+            modes, kind, gamma = words[0], words[1], float(words[-1])
+            key = "crossing" if "crossing" in words else kind
+            marker, color = styles.get(key, ("^", "0.4"))
+            ax.plot(r[axis.field], gamma, marker, color=color, ms=4, mfc="none" if key == "mild" else color,
+                    label=None if key in seen else {"mild": "mild veering", "abrupt": "abrupt veering",
+                                                    "crossing": "exact crossing (opposite symmetry)"}.get(key, key))
+            ax.annotate(modes, (r[axis.field], gamma), fontsize=5.5, xytext=(3, 2), textcoords="offset points")
+            seen.add(key)
+    ax.set(xlabel=field_label(axis.field), ylabel="dimensionless spin gamma of the event",
+           title=f"{sw.name}: veering map")
+    if seen:
+        ax.legend(fontsize=6.5)
+    return fig

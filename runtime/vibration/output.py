@@ -1,0 +1,115 @@
+"""Result files of a modal sweep: loci as CSV, events as JSON, plots (``runtime.plots.modal``)."""
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from .._version import __version__
+from .modal import ModalResult
+from ..transient.output import write_files
+from ..io.provenance import provenance
+from ..io.jsonfile import dumps
+from ..plumbing.signals import StopFlag, stop_requests
+
+__all__ = ["loci_csv", "write_modal_outputs", "modal_files"]
+
+
+
+
+def loci_csv(result: ModalResult, tracked: bool) -> bytes:
+    """CSV text of the sorted or the MAC-tracked loci."""
+    n = result.n_freq
+    header, cols = ["gamma"], [result.gamma]
+    if result.Omega is not None:
+        header.append("Omega_rad_s")
+        cols.append(result.Omega)
+    om = result.omega_tracked if tracked else result.omega_sorted
+    header += [f"omega_{i + 1}" for i in range(n)]
+    cols += [om[:, i] for i in range(n)]
+    if result.T_star is not None:
+        header += [f"nu_{i + 1}_rad_s" for i in range(n)]
+        cols += [om[:, i] / result.T_star for i in range(n)]
+    if tracked:
+        header += [f"sorted_index_{i + 1}" for i in range(n)]
+        cols += [result.tracked_index[:, i] + 1 for i in range(n)]
+        header += [f"parity_{i + 1}" for i in range(n)]
+        cols += [result.parity_tracked[:, i] for i in range(n)]
+        header += [f"step_mac_{i + 1}" for i in range(n)]
+        cols += [result.track_quality[:, i] for i in range(n)]
+    else:
+        header += [f"parity_{i + 1}" for i in range(n)]
+        cols += [result.parity_sorted[:, i] for i in range(n)]
+    damped = result.damped_tracked if tracked else result.damped_sorted
+    if damped is not None:                  # structural damping: quadratic eigenproblem
+        header += [f"zeta_{i + 1}" for i in range(n)] + [f"omega_d_{i + 1}" for i in range(n)]
+        cols += [damped.zeta[:, i] for i in range(n)] + [damped.omega_d[:, i] for i in range(n)]
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    for row in zip(*cols):
+        w.writerow([f"{float(x):.15g}" for x in row])
+    return buf.getvalue().encode()
+
+
+def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = None,
+                        csv: bool | None = None, nodal: dict | None = None,
+                        stop: StopFlag | None = None) -> dict:
+    """Write the results of a sweep into ``out_dir`` as one set (``runtime.io.outdir``:
+    the folder then holds this sweep's files and no other's).
+
+    * ``scene.toml``    the validated scene, when the sweep came from one
+    * ``summary.json``  what was swept and how the result was made (version, software, machine, command)
+    * ``events.json``   model, criterion, events, chains (always)
+    * ``loci_sorted.csv``, ``loci_tracked.csv``  frequencies per spin (csv)
+    * ``loci.<fmt>``    the first n frequencies versus gamma, events marked (Fig. 6 style;
+                        a dimensional scene in Hz against rpm)
+    * ``loci_tracked.<fmt>``  MAC-tracked loci coloured by parity
+    * ``nodal_mode<k>.<fmt>`` nodal-line panels of sorted mode k across spins (Figs. 7-9)
+    * ``nodal_overlay_mode<k>.<fmt>`` the same lines overlaid (Fig. 10)
+
+    (``<fmt>``: the scene's ``[output] format``, png without a scene.)
+
+    ``plots`` / ``csv`` default to the scene's [output] flags (True without a
+    scene); ``nodal`` maps 1-based mode -> list of spins (default: the modes of
+    the events at spins around each event, see ``modal_plots.default_nodal_plan``).
+    A stop signal meanwhile is held: the plots are left out if they were not
+    drawn yet, and the set is completed (``stop`` tells the caller).  Returns {name: path}."""
+    with stop_requests(stop) as stop:
+        files = modal_files(result, plots=plots, csv=csv, nodal=nodal, stop=stop)
+        names = write_files(files, out_dir)
+    return {name: Path(out_dir) / name for name in names}
+
+
+def modal_files(result: ModalResult, *, plots: bool | None = None, csv: bool | None = None,
+                nodal: dict | None = None, stop: StopFlag | None = None) -> dict[str, bytes]:
+    """The files of :func:`write_modal_outputs` as ``{name: content}``."""
+    o = result.scene.output if result.scene is not None else None
+    plots = (o.plots if o is not None else True) if plots is None else plots
+    csv = (o.csv if o is not None else True) if csv is None else csv
+    seen = stop.count if stop is not None else 0
+    files = {}
+    if result.scene is not None:
+        files["scene.toml"] = result.scene.to_toml(
+            header=f"scene of a rotplate {__version__} modal sweep; `rotplate modes scene.toml` reproduces it").encode()
+    files["summary.json"] = dumps(_summary(result)).encode()
+    files["events.json"] = dumps(result.summary(), indent=2).encode()
+    if csv:
+        for tracked, fname in ((False, "loci_sorted.csv"), (True, "loci_tracked.csv")):
+            files[fname] = loci_csv(result, tracked)
+    if plots and (stop is None or stop.count == seen):
+        from ..plots import modal as MP
+        MP.write_plots(result, Path("."), nodal=nodal, writer=lambda path, data: files.__setitem__(path.name, data))
+    return files
+
+
+def _summary(result: ModalResult) -> dict:
+    p = result.problem
+    return {"scene": result.name, "kind": "modal", "status": "ok",
+            "sweep": {"gamma_min": float(result.gamma[0]), "gamma_max": float(result.gamma[-1]),
+                      "n_gamma": int(result.gamma.size), "n_freq": result.n_freq, "track": result.track},
+            "model": {"Nx": p.Nx, "Ny": p.Ny, "sigma": p.sigma, "delta": p.delta, "mu": p.mu,
+                      "order": p.order, "T_star": result.T_star},
+            "events": len(result.events), "notes": list(result.notes),
+            "parameters": result.scene.to_dict() if result.scene is not None else None,
+            "rotplate": provenance(kernel=None)}
