@@ -7,7 +7,7 @@ spin with the matrices built once (``K(gamma) = K0 + gamma^2 K2``), with
 the 8 eigenvectors and eigenvalues only; and the loop that rebuilds the
 matrices at every spin (for reference).  Ours: ``ModalProblem.solve_many``
 (the same 8 eigenpairs), ``ModalProblem.eigenvalues`` (values only), and
-the full ``modal_sweep`` (adaptive refinement + MAC tracking, and with veering
+the full ``spin_analysis`` (adaptive refinement + MAC tracking, and with veering
 events).  Then the accuracy of the lowest eight omega^2 against 32-digit
 mpmath at higher mode counts.
 """
@@ -24,7 +24,7 @@ from common import interleaved, process_time, table
 
 import runtime  # noqa: F401  (pins BLAS threads to 1)
 from runtime.model.linear import dimensionless_model
-from runtime.vibration.modal import modal_problem, modal_sweep, naive_eigenvalues, reference_eigenvalues
+from runtime.vibration.modal import modal_problem, spin_analysis, naive_eigenvalues, reference_eigenvalues
 from runtime.plumbing.threads import worker_threads
 
 NX, NY, SIGMA, DELTA, MU = 5, 7, 1.0, 2.0, 0.3
@@ -90,16 +90,16 @@ def run() -> dict:
         "eigh_rebuilt": lambda: process_time(_rebuilt_loop),
         "ours_pairs": _one_thread(lambda: problem.solve_many(GAMMA, N)),
         "ours_values": _one_thread(lambda: problem.eigenvalues(GAMMA, N)),
-        "ours_sweep": _one_thread(lambda: modal_sweep(problem, GAMMA, N, detect=False)),
-        "ours_sweep_events": _one_thread(lambda: modal_sweep(problem, GAMMA, N)),
+        "ours_sweep": _one_thread(lambda: spin_analysis(problem, GAMMA, N, detect=False)),
+        "ours_sweep_events": _one_thread(lambda: spin_analysis(problem, GAMMA, N)),
         "eigh_vectors_wall": lambda: _wall(lambda: _eigh_loop(lm, True)),
-        "ours_sweep_wall_threads": lambda: _wall(lambda: modal_sweep(problem, GAMMA, N, detect=False)),
+        "ours_sweep_wall_threads": lambda: _wall(lambda: spin_analysis(problem, GAMMA, N, detect=False)),
     }
     times = interleaved(contenders, rounds=ROUNDS)
     w_ref = _eigh_loop(lm, True)
     lam, _, _ = problem.solve_many(GAMMA, N)
     w_vals = np.sqrt(problem.eigenvalues(GAMMA, N))
-    r = modal_sweep(problem, GAMMA, N)
+    r = spin_analysis(problem, GAMMA, N)
     acc = []
     for nx, ny in ((5, 7), (10, 10), (12, 12)):
         p = modal_problem(nx, ny, SIGMA, DELTA, MU)
@@ -126,12 +126,12 @@ def markdown(res: dict) -> str:
          f"{base_v / t['eigh_rebuilt']:.2f}x", ""],
         ["ours: `solve_many`, the same 8 eigenpairs", f"{t['ours_pairs']:.3f}", f"**{base_v / t['ours_pairs']:.1f}x**", ""],
         ["ours: `eigenvalues`, 8 eigenvalues only", f"{t['ours_values']:.3f}", "", f"**{base_w / t['ours_values']:.1f}x**"],
-        ["ours: `modal_sweep` (pairs + adaptive refinement + MAC tracking)", f"{t['ours_sweep']:.3f}",
+        ["ours: `spin_analysis` (pairs + adaptive refinement + MAC tracking)", f"{t['ours_sweep']:.3f}",
          f"**{base_v / t['ours_sweep']:.1f}x**", ""],
-        ["ours: `modal_sweep` + veering events and chains", f"{t['ours_sweep_events']:.3f}",
+        ["ours: `spin_analysis` + veering events and chains", f"{t['ours_sweep_events']:.3f}",
          f"{base_v / t['ours_sweep_events']:.1f}x", ""],
     ]
-    wall = (f"Wall time, the solver on its default {res['threads']} threads: `modal_sweep` (pairs + refinement "
+    wall = (f"Wall time, the solver on its default {res['threads']} threads: `spin_analysis` (pairs + refinement "
             f"+ tracking) {t['ours_sweep_wall_threads']:.3f} s against {t['eigh_vectors_wall']:.3f} s for the eigh "
             f"loop with eigenpairs ({t['eigh_vectors_wall'] / t['ours_sweep_wall_threads']:.1f}x).")
     acc = [[a["modes"], f"{a['gamma']:g}", f"{a['naive']:.1e}", f"{a['plain']:.1e}", f"{a['ours']:.1e}"]

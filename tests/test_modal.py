@@ -23,7 +23,7 @@ from runtime.model.configuration import Configuration
 from runtime.model.linear import dimensionless_model, linear_model
 from runtime.vibration.modal import (ModalProblem, StandardPencil, convergence_table, evaluate_w,
                            lowest_eigenpairs, lowest_eigenpairs_numpy, modal, modal_dimensional,
-                           modal_problem, modal_sweep, naive_eigenvalues, reference_eigenvalues)
+                           modal_problem, spin_analysis, naive_eigenvalues, reference_eigenvalues)
 from runtime.vibration.output import write_modal_outputs
 from runtime.native.build import build_csrc
 from runtime.scene.scene import load_scene, scene_from_dict
@@ -293,7 +293,7 @@ def test_nodal_lines_of_a_torsion_mode():
     """The first antisymmetric mode (mode 2 of the square plate) has a nodal line
     along the centre line zeta = 1/2, from the clamp to the tip."""
     p = modal_problem(5, 7, 1.0, 0.0, 0.3)
-    r = modal_sweep(p, [0.0, 1.0], 3, detect=False)
+    r = spin_analysis(p, [0.0, 1.0], 3, detect=False)
     assert r.parity_sorted[0, 1] == -1
     lines = r.nodal_lines(2, 0.5)
     centre = [ln for ln in lines if np.allclose(ln[:, 1], 0.5, atol=1e-6)]
@@ -303,8 +303,8 @@ def test_nodal_lines_of_a_torsion_mode():
 def test_track_sorted_and_results_api():
     p = modal_problem(5, 7, 1.0, 2.0, 0.3)
     g = np.linspace(0.0, 4.0, 41)
-    rs = modal_sweep(p, g, 8, track="sorted")
-    rm = modal_sweep(p, g, 8, track="mac")
+    rs = spin_analysis(p, g, 8, track="sorted")
+    rm = spin_analysis(p, g, 8, track="mac")
     np.testing.assert_array_equal(rs.frequencies, rs.omega_sorted)
     np.testing.assert_array_equal(rm.frequencies, rm.omega_tracked)
     # the 7-8 crossing near gamma = 2.72: tracked loci pass through it
@@ -312,12 +312,12 @@ def test_track_sorted_and_results_api():
     assert rm.track_quality.min() > 0.9
     assert rm.shapes().shape == (41, 35, 8)
     with pytest.raises(ValueError):
-        modal_sweep(p, [1.0, 0.5], 4)
+        spin_analysis(p, [1.0, 0.5], 4)
 
 
 def test_write_outputs(tmp_path):
     p = modal_problem(5, 7, 1.0, 2.0, 0.3)
-    r = modal_sweep(p, np.round(np.linspace(12.0, 16.0, 41), 10), 6, name="tail")
+    r = spin_analysis(p, np.round(np.linspace(12.0, 16.0, 41), 10), 6, name="tail")
     out = write_modal_outputs(r, tmp_path / "o", nodal={4: [14.4, 14.5]})
     names = {"summary.json", "loci_sorted.csv", "loci_tracked.csv", "events.json", "loci.png",
              "loci_tracked.png", "nodal_mode4.png", "nodal_overlay_mode4.png"}
@@ -354,7 +354,7 @@ def test_sweep_shapes_are_the_per_spin_shapes():
     solved at each spin alone, M-normalized."""
     p = modal_problem(4, 5, 1.0, 2.0, 0.3)
     g = np.linspace(0.0, 6.0, 13)
-    r = modal_sweep(p, g, 6, track="sorted", detect=False)
+    r = spin_analysis(p, g, 6, track="sorted", detect=False)
     S = r.shapes()
     assert S.shape == (13, 20, 6)
     M = dimensionless_model(4, 5, 1.0, 2.0, 0.3).M

@@ -19,7 +19,7 @@ import pytest
 
 import runtime  # noqa: F401
 from runtime.vibration import veering as V
-from runtime.vibration.modal import StandardPencil, modal, modal_problem, modal_sweep
+from runtime.vibration.modal import StandardPencil, modal, modal_problem, spin_analysis
 from runtime.scene.scene import load_scene
 
 REPO = Path(__file__).resolve().parents[1]
@@ -130,8 +130,8 @@ def test_coarse_grid_still_finds_every_event():
     """Step 2.0 in gamma (9 points): the adaptive refinement and the shape-swap
     candidates find the same five events at the same spins."""
     p = modal_problem(5, 7, 1.0, 2.0, 0.3)
-    fine = {e.modes: e for e in modal_sweep(p, np.linspace(0, 16, 161), 8).events}
-    coarse = modal_sweep(p, np.linspace(0, 16, 9), 8)
+    fine = {e.modes: e for e in spin_analysis(p, np.linspace(0, 16, 161), 8).events}
+    coarse = spin_analysis(p, np.linspace(0, 16, 9), 8)
     got = {e.modes: e for e in coarse.events}
     assert set(got) == set(fine)
     for m, e in got.items():
@@ -147,7 +147,7 @@ def test_narrow_veering_between_grid_points():
     two-mode prediction w = 2 c / gamma0."""
     c, g0 = 1e-3, math.sqrt(20.0)
     pen = StandardPencil([[10.0, c], [c, 30.0]], [[1.0, 0.0], [0.0, 0.0]])
-    r = modal_sweep(pen, np.linspace(0.0, 8.0, 17), 2)
+    r = spin_analysis(pen, np.linspace(0.0, 8.0, 17), 2)
     assert len(r.events) == 1
     e = r.events[0]
     assert e.gamma == pytest.approx(g0, abs=1e-7)
@@ -161,7 +161,7 @@ def test_refinement_separates_crossings_in_one_interval():
     sqrt(14/3) and sqrt(6)): the grid is bisected until each crossing has its own
     interval, and all three are found at their exact spins."""
     pen = StandardPencil(np.diag([10.0, 14.0, 17.0]), np.diag([2.0, 1.0, 0.5]))
-    r = modal_sweep(pen, np.array([0.0, 3.0, 4.0]), 3)
+    r = spin_analysis(pen, np.array([0.0, 3.0, 4.0]), 3)
     assert r.refined.gamma.size > 3
     got = [(e.modes, e.gamma) for e in r.events]
     want = [((1, 2), 2.0), ((2, 3), math.sqrt(14 / 3)), ((1, 2), math.sqrt(6.0))]
@@ -176,7 +176,7 @@ def test_mild_abrupt_criterion_on_two_modes(c, kind):
     """The class follows the documented thresholds: rel. gap < 1 % and exchange
     width < 2 % of gamma* -> abrupt."""
     pen = StandardPencil([[10.0, c], [c, 30.0]], [[1.0, 0.0], [0.0, 0.0]])
-    r = modal_sweep(pen, np.linspace(0.0, 8.0, 81), 2)
+    r = spin_analysis(pen, np.linspace(0.0, 8.0, 81), 2)
     assert len(r.events) == 1
     e = r.events[0]
     assert e.kind == kind
@@ -192,7 +192,7 @@ def test_no_event_without_exchange(parity):
     the shapes are not exchanged, so it is not an event (whether or not the
     modes are told apart by parity)."""
     pen = StandardPencil(np.diag([10.0, 20.0]), np.diag([1.0, 1.2]), parity)
-    r = modal_sweep(pen, np.linspace(0.0, 8.0, 81), 2)
+    r = spin_analysis(pen, np.linspace(0.0, 8.0, 81), 2)
     gap = r.omega_sorted[:, 1] - r.omega_sorted[:, 0]
     i = int(np.argmin(gap))
     assert 0 < i < 80 and r.gamma[i] == pytest.approx(4.83, abs=0.05)
@@ -205,7 +205,7 @@ def test_veering_pattern_survives_refinement_of_the_basis():
     6-7 from 8.43 to 7.72 and 4-5 from 14.43 to 13.99.  The paper's locations
     are those of its 5 x 7 basis (see docs/modal.md)."""
     p = modal_problem(8, 8, 1.0, 2.0, 0.3)
-    r = modal_sweep(p, np.linspace(0.0, 16.0, 161), 8)
+    r = spin_analysis(p, np.linspace(0.0, 16.0, 161), 8)
     ev = _by_modes(r)
     assert {m: e.kind for m, e in ev.items()} == {m: k for m, (k, _) in PAPER.items()}
     for modes, g in {(7, 8): 2.520, (3, 4): 3.605, (6, 7): 7.717, (5, 6): 13.041,

@@ -7,7 +7,7 @@ A sweep over the dimensionless spin ``gamma`` solves the exact pencil of
 Public API
 ----------
 ``modal(scene)``                             -> :class:`ModalResult` (loci, shapes, events)
-``modal_sweep(problem, gamma, n_freq, ...)`` -> :class:`ModalResult` without a scene
+``spin_analysis(problem, gamma, n_freq, ...)`` -> :class:`ModalResult` without a scene
 ``modal_dimensional(plate, hub, Omega, Nx, Ny)`` the same in SI units (rad/s)
 ``convergence_table(...)``                   Rayleigh-Ritz convergence in the mode count.
 The pencil itself (``modal_problem``, ``ModalProblem``, ``StandardPencil``, the
@@ -27,7 +27,7 @@ from .pencil import (ORDER, STRUCTURE, ModalProblem, Spectrum, StandardPencil,  
                      mode_parity_names, naive_eigenvalues, reference_eigenvalues)
 
 __all__ = ["StandardPencil", "ModalProblem", "Spectrum", "ModalResult", "modal_problem", "modal",
-           "modal_sweep", "modal_dimensional", "lowest_eigenpairs", "lowest_eigenpairs_numpy",
+           "spin_analysis", "modal_dimensional", "lowest_eigenpairs", "lowest_eigenpairs_numpy",
            "naive_eigenvalues", "reference_eigenvalues", "convergence_table",
            "format_convergence_table", "evaluate_w", "mode_parity_names"]
 
@@ -55,7 +55,7 @@ class ModalResult:
 
     events: :class:`runtime.vibration.veering.VeeringEvent` list; chains and
     interacting (transitive veering); refined: the adaptively refined sorted
-    sweep (:class:`runtime.vibration.veering.Sweep`); ``tracked_refined``: the
+    sweep (:class:`runtime.vibration.veering.SpinGrid`); ``tracked_refined``: the
     tracked loci as columns of ``refined``; notes: warnings.
 
     problem: the pencil solved (:class:`runtime.vibration.pencil.ModalProblem`);
@@ -230,7 +230,7 @@ class ModalResult:
         return out
 
 
-def modal_sweep(problem: ModalProblem, gamma, n_freq: int = 8, track: str = "mac", *,
+def spin_analysis(problem: ModalProblem, gamma, n_freq: int = 8, track: str = "mac", *,
                 Omega=None, T_star: float | None = None, name: str = "modal", scene=None,
                 refine: bool = True, detect: bool = True) -> ModalResult:
     """Sweep the spins ``gamma``: sorted and MAC-tracked loci of the ``n_freq``
@@ -244,7 +244,7 @@ def modal_sweep(problem: ModalProblem, gamma, n_freq: int = 8, track: str = "mac
         raise ValueError("gamma must be a non-empty, strictly increasing 1-D sequence")
     n = min(int(n_freq), problem.J)
     P = min(problem.J, n + 4)
-    sw = V.sweep(problem, g, P, n, refine=refine)
+    sw = V.spin_grid(problem, g, P, n, refine=refine)
     t1 = time.perf_counter()
     idx, q = V.track(sw, n)
     t2 = time.perf_counter()
@@ -324,7 +324,7 @@ def modal(scene, *, refine: bool = True, detect: bool = True) -> ModalResult:
     else:
         problem = modal_problem(scene.modes.Nx, scene.modes.Ny, md.sigma, md.delta, md.mu)
     T_star = scene.plate.T_star if scene.plate is not None else None
-    res = modal_sweep(problem, md.gamma, md.n_freq, md.track, Omega=md.Omega, T_star=T_star,
+    res = spin_analysis(problem, md.gamma, md.n_freq, md.track, Omega=md.Omega, T_star=T_star,
                       name=scene.name, scene=scene, refine=refine, detect=detect)
     if extended and problem.Cd is not None:
         add_damping(res)
@@ -348,7 +348,7 @@ def modal_dimensional(plate, hub, Omega, Nx: int, Ny: int, n_freq: int = 8,
     T = plate.T_star
     problem = modal_problem(Nx, Ny, plate.a / plate.b, hub.R / plate.a, plate.mu)
     Om = np.asarray(Omega, dtype=float)
-    return modal_sweep(problem, Om * T, n_freq, track, Omega=Om, T_star=T, **kw)
+    return spin_analysis(problem, Om * T, n_freq, track, Omega=Om, T_star=T, **kw)
 
 
 # ---------------------------------------------------------------------------

@@ -68,7 +68,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq, linear_sum_assignment, minimize_scalar
 
-__all__ = ["Sweep", "VeeringEvent", "VeeringChain", "sweep", "track", "detect_events",
+__all__ = ["SpinGrid", "VeeringEvent", "VeeringChain", "spin_grid", "track", "detect_events",
            "find_chains", "interacting_chains", "mac_matrix",
            "MAC_REFINE", "H_MIN", "REL_GAP_ABRUPT", "WIDTH_ABRUPT", "EXCHANGE_MIN"]
 
@@ -94,12 +94,12 @@ def mac_matrix(Ya: np.ndarray, Yb: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------
-# Sweep with adaptive refinement
+# The spin grid with adaptive refinement
 # ---------------------------------------------------------------------------
 
 
 @dataclass
-class Sweep:
+class SpinGrid:
     """Sorted eigenpairs on a (refined) gamma grid.
 
     gamma (G,) increasing; lam (G, P) = omega^2 ascending; Y (G, J, P) unit
@@ -116,10 +116,10 @@ class Sweep:
     def omega(self) -> np.ndarray:
         return np.sqrt(np.maximum(self.lam, 0.0))
 
-    def user(self) -> "Sweep":
+    def user(self) -> "SpinGrid":
         """The rows at the user's grid points."""
         m = self.on_grid
-        return Sweep(self.gamma[m], self.lam[m], self.Y[m], self.parity[m], self.on_grid[m])
+        return SpinGrid(self.gamma[m], self.lam[m], self.Y[m], self.parity[m], self.on_grid[m])
 
 
 def _needs_refinement(Y: np.ndarray, n: int, mac_min: float) -> np.ndarray:
@@ -160,8 +160,8 @@ def _fix_first(Y0: np.ndarray) -> np.ndarray:
     return Y0 * np.where(Y0[i, np.arange(Y0.shape[1])] < 0, -1.0, 1.0)
 
 
-def sweep(problem, gamma, n_pool: int, n_check: int, refine: bool = True,
-          mac_min: float = MAC_REFINE, h_min: float = H_MIN) -> Sweep:
+def spin_grid(problem, gamma, n_pool: int, n_check: int, refine: bool = True,
+          mac_min: float = MAC_REFINE, h_min: float = H_MIN) -> SpinGrid:
     """Solve the grid ``gamma`` (n_pool lowest modes) and refine it: an interval is
     bisected while :func:`_needs_refinement` says so (a shape among the n_check
     lowest rotated too much to be followed, or the loci were reordered by more
@@ -185,7 +185,7 @@ def sweep(problem, gamma, n_pool: int, n_check: int, refine: bool = True,
         par = np.insert(par, bad + 1, p2, axis=0)
         on = np.insert(on, bad + 1, False)
         added += mid.size
-    return Sweep(g, lam, _align_signs(Y), par, on)
+    return SpinGrid(g, lam, _align_signs(Y), par, on)
 
 
 # ---------------------------------------------------------------------------
@@ -193,7 +193,7 @@ def sweep(problem, gamma, n_pool: int, n_check: int, refine: bool = True,
 # ---------------------------------------------------------------------------
 
 
-def track(sw: Sweep, n: int) -> tuple[np.ndarray, np.ndarray]:
+def track(sw: SpinGrid, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Follow the n lowest shapes of the first point through the sweep by MAC.
 
     Returns (index (G, n): column of ``sw`` each tracked locus occupies at each
@@ -362,7 +362,7 @@ def _classify(rel_gap: float, width: float, gamma: float, crossing: bool,
     return "mild"
 
 
-def detect_events(problem, sw: Sweep, n: int, *, rel_gap_abrupt: float = REL_GAP_ABRUPT,
+def detect_events(problem, sw: SpinGrid, n: int, *, rel_gap_abrupt: float = REL_GAP_ABRUPT,
                   width_abrupt: float = WIDTH_ABRUPT, exchange_min: float = EXCHANGE_MIN
                   ) -> list[VeeringEvent]:
     """Veering events among the n lowest sorted loci of a (refined) sweep.
