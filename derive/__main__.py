@@ -3,7 +3,8 @@
 Writes, for each structure, ``<s>_equations.json`` (the derived terms),
 ``<s>_model.h`` (the coefficient-array struct), ``<s>_cdef.h`` (cffi
 declarations) and, for the paper's structures, one ``<s>_<order>.c`` +
-``.json`` per model order, plus the shared ``contract.h``.  The extended
+``.json`` per model order (the exact structures ``plate_exact``, ``beam_exact``:
+their one order, ``exact``), plus the shared ``contract.h``.  The extended
 structures (``plate_ext``, ``beam_ext``: setting angle, tip body, damping) have
 no standard variant: a scene asks for its own effect set, rendered by the
 runtime from the same equations.  The output is deterministic.
@@ -23,18 +24,23 @@ except ImportError:
           file=sys.stderr)
     sys.exit(2)
 
-from . import codegen, export, field, lagrange
+from . import codegen, exact, export, field, lagrange
 
 STRUCTURES = {"plate": field.plate, "beam": field.beam,
-              "plate_ext": field.plate_ext, "beam_ext": field.beam_ext}
+              "plate_ext": field.plate_ext, "beam_ext": field.beam_ext,
+              "plate_exact": exact.plate_exact, "beam_exact": exact.beam_exact}
 #: Structures whose model-order variants are written to generated/.
-STANDARD_VARIANTS = ("plate", "beam")
+STANDARD_VARIANTS = ("plate", "beam", "plate_exact", "beam_exact")
 
 
 def build(structure_name: str) -> dict[str, str]:
     """All files of one structure: ``{filename: text}``."""
     eqs = lagrange.derive(STRUCTURES[structure_name]())
-    data = export.to_data(eqs)
+    block = None
+    if structure_name in exact.EXACT_STRUCTURES:
+        _, mass, area = exact.EXACT_STRUCTURES[structure_name]
+        block = exact.to_data(mass, area)
+    data = export.to_data(eqs, exact=block)
     files = {f"{structure_name}_equations.json": json.dumps(data, indent=1) + "\n",
              f"{structure_name}_model.h": codegen.render_header(data)}
     prefixes = []

@@ -260,15 +260,73 @@ def _constant(data: dict, dest: str, effects) -> bool:
 def render_variant(data: dict, effects) -> dict[str, str]:
     """C source and metadata of one effect-set variant: ``{filename: text}``."""
     effects = tuple(e for e in data["effects"] if e in set(effects))
+    if "exact" in data:
+        return _render_exact_variant(data, effects)
+    return _render_polynomial_variant(data, effects)
+
+
+def _exact_sums(data: dict, effects) -> dict:
+    """C expressions of the exact order's point-wise densities summed over ``effects``
+    (``"0.0"`` where no effect contributes)."""
+    ex = data["exact"]
+    chosen = [ex["effects"][e] for e in effects if e in ex["effects"]]
+
+    def total(get):
+        parts = [get(c) for c in chosen]
+        parts = [p for p in parts if p not in ("0", "0.0")]
+        return " + ".join(f"({p})" for p in parts) or "0.0"
+    F = ex["fields"]
+    return {"T": total(lambda c: c["T"]), "p": total(lambda c: c["p"]), "M00": total(lambda c: c["M00"]),
+            "R0": total(lambda c: c["R0"]),
+            "M0": {a: total(lambda c, a=a: c["M0"][a]) for a in F},
+            "Rq": {a: total(lambda c, a=a: c["Rq"][a]) for a in F},
+            "Mq": {a: {b: total(lambda c, a=a, b=b: c["Mq"][a][b]) for b in F} for a in F}}
+
+
+def _render_exact_variant(data: dict, effects) -> dict[str, str]:
+    """An exact-order variant: the polynomial records (bending, hub inertia, ...) as a
+    variant of their own (``<prefix>_poly``) and the exact kinematics
+    (``templates/exact.c.j2``) added to them in the public functions."""
     vid = variant_id(data, effects)
     prefix = f"{data['structure']}_{vid}"
+    exact_effects = tuple(e for e in effects if e in data["exact"]["effects"])
+    poly_effects = tuple(e for e in effects if e not in data["exact"]["effects"])
+    poly = _render_polynomial_variant(data, poly_effects, prefix=f"{prefix}_poly", include=prefix)
+    src = poly[f"{prefix}_poly.c"] + env().get_template("exact.c.j2").render(
+        structure=data["structure"], prefix=prefix, poly=f"{prefix}_poly", effects=exact_effects,
+        poly_effects=poly_effects, fields=data["exact"]["fields"], integrands=data["exact"]["integrands"],
+        sums=_exact_sums(data, exact_effects),
+        param_decl="const double " + ", ".join(f"{p} = s->{p}" for p in data["params"]) + ";",
+        param_void=" ".join(f"(void){p};" for p in data["params"]))
+    header = (env().get_template("variant.h.j2").render(structure=data["structure"], prefix=f"{prefix}_poly",
+                                                         generator=data["generator"])
+              + env().get_template("variant.h.j2").render(structure=data["structure"], prefix=prefix,
+                                                           generator=data["generator"], exact=True))
+    meta = json.loads(poly[f"{prefix}_poly.json"])
+    meta.update(variant=vid, effects=list(effects), prefix=prefix, poly_prefix=f"{prefix}_poly",
+                exact={"effects": list(exact_effects), "tables": EXACT_TABLES},
+                constant_mass={"Mmn": False, "M0n": False})     # the exact mass depends on the state
+    return {f"{prefix}.c": src, f"{prefix}.h": header, f"{prefix}.json": json.dumps(meta, indent=1, sort_keys=True) + "\n"}
+
+
+#: The tables of the exact terms, in ``s->xtab`` order (``templates/exact.c.j2``).
+EXACT_TABLES = ["W", "S", "w", "CHI", "he"]
+
+
+def _render_polynomial_variant(data: dict, effects, prefix: str | None = None,
+                               include: str | None = None) -> dict[str, str]:
+    """C source and metadata of a variant of the polynomial records: ``{filename: text}``
+    (``prefix``/``include``: another name for its functions and the header it includes,
+    for the polynomial part of an exact variant)."""
+    vid = variant_id(data, effects)
+    prefix = prefix or f"{data['structure']}_{vid}"
     tables = Q.Tables()
     schemes = {"legendre": _function_bodies(data, effects),
                "quadrature": _function_bodies(data, effects, "quadrature", tables)}
     work = {sch: {fn: _work_size([size for size, _ in b.partials.values()] + list(b.temps.values()))
                   for fn, b in bodies.items()} for sch, bodies in schemes.items()}
     src = env().get_template("variant.c.j2").render(
-        structure=data["structure"], prefix=prefix, effects=effects,
+        structure=data["structure"], prefix=prefix, header=include or prefix, effects=effects,
         param_decl="const double " + ", ".join(f"{p} = s->{p}" for p in data["params"]) + ";",
         param_void=" ".join(f"(void){p};" for p in data["params"]),
         schemes=schemes, work=work, generator=data["generator"],
@@ -291,11 +349,11 @@ def render_variant(data: dict, effects) -> dict[str, str]:
 def render_header(data: dict) -> str:
     return env().get_template("model.h.j2").render(
         structure=data["structure"], params=data["params"], tensors=data["tensors"],
-        functions=FUNCTIONS, generator=data["generator"])
+        functions=FUNCTIONS, generator=data["generator"], exact="exact" in data)
 
 
 def render_cdef(data: dict, prefixes, motions=("free", "prescribed")) -> str:
     """Declarations for cffi's ``ffi.cdef`` (no preprocessor lines)."""
     return env().get_template("cdef.h.j2").render(
         structure=data["structure"], params=data["params"], tensors=data["tensors"],
-        prefixes=prefixes, motions=motions)
+        prefixes=prefixes, motions=motions, exact="exact" in data)

@@ -12,7 +12,14 @@ agrees with the model order stated here.
 
 Model orders are nested: ``zero`` is a subset of ``foac``, which is a subset of
 ``hoc``.  An effect is kept by an order when its ``order`` is that order or a
-lower one.
+lower one.  The ``exact`` order is another displacement field
+(``derive/exact.py``: the section angle along the span, the position by
+integrating the unit tangent), derived into its own structures
+(``plate_exact``, ``beam_exact``): its kinetic effects (``exact_*``) replace the
+polynomial ones, and it shares with the others the bending energy (the
+curvature along the span is exact there), the hub inertia and, for the plate,
+the lateral foreshortening at the ``hoc`` level.  ``effects_of_order("exact")``
+is, as for every order, restricted to the effects its structure has.
 
 Extensions (``docs/physics_extensions.md``): the same catalog names the terms
 of the extended fields (``derive.field.plate_ext`` / ``beam_ext``): the setting
@@ -30,8 +37,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-#: Model orders from lowest to highest fidelity.
-ORDERS = ("zero", "foac", "hoc")
+#: Model orders from lowest to highest fidelity (``exact``: its own structures, see above).
+ORDERS = ("zero", "foac", "hoc", "exact")
+#: Orders whose kinematics is a structure of its own (``<body>_exact``).
+OWN_STRUCTURE = ("exact",)
 
 
 @dataclass(frozen=True)
@@ -108,6 +117,16 @@ EFFECTS: dict[str, Effect] = {e.name: e for e in (
     Effect("in_plane_coriolis_foreshortening", "hoc", "T", (("sb", "u_c", "v_c_t"), ("sb", "u_c_t", "v_c")),
            "G^XY", "Coriolis coupling of the two foreshortenings, 2 Omega sin(beta) (u_c v_c_t - v_c u_c_t)",
            family="setting_angle"),
+    # -- the exact order (derive/exact.py): position fields X = int cos(phi), Z = int sin(phi)
+    Effect("exact_relative_inertia", "exact", "T", (("exact", "Xd", "Xd"), ("exact", "Zd", "Zd")), "M^ex",
+           "kinetic energy of the motion relative to the rotating axes, m/2 (Xd^2 + Zd^2): deflection and "
+           "foreshortening without truncation", core=True),
+    Effect("exact_spin_coupling", "exact", "T", (("exact", "Omega", "Xd", "Z"), ("exact", "Omega", "X", "Zd")), "S^ex",
+           "coupling of hub spin and the relative motion (Coriolis, transport), m Omega (Z Xd - (R + X) Zd)",
+           core=True),
+    Effect("exact_centrifugal", "exact", "T", (("exact", "Omega", "Omega", "X", "X"), ("exact", "Omega", "Omega", "Z", "Z")),
+           "C^ex", "centrifugal energy of the deformed body, m/2 Omega^2 ((R + X)^2 + Z^2): rigid inertia, "
+           "stiffening and softening without truncation", core=True),
     # -- rigid tip body at the free edge's midpoint: mass m_t, central moment I_t
     Effect("tip_inertia", "zero", "T", (("tip",), ("tip", "w_t", "w_t")), "m_t",
            "tip mass: rigid inertia m_t (R+a)^2 Omega^2 and transverse kinetic energy m_t w_t^2",

@@ -47,7 +47,10 @@ def _runtime_terms(coef) -> list[dict]:
     return out
 
 
-def to_data(eqs: Equations) -> dict:
+def to_data(eqs: Equations, exact: dict | None = None) -> dict:
+    """Plain data of the derived equations; ``exact``: the exact order's block
+    (``derive.exact.to_data``) of an exact structure, whose effects join the
+    structure's and whose only model order is ``exact``."""
     st = eqs.structure
     tensors = {}
     for name, t in eqs.tensors.items():
@@ -67,13 +70,21 @@ def to_data(eqs: Equations) -> dict:
                for r in recs]
         for dest, recs in sorted(eqs.records.items())
     }
-    present = [e for e in FX.EFFECTS if e in eqs.effect_orders]
-    return {
+    present = [e for e in FX.EFFECTS if e in eqs.effect_orders or (exact and e in exact["effects"])]
+    if exact:
+        orders = {o: [e for e in FX.effects_of_order(o) if e in present] for o in FX.OWN_STRUCTURE}
+    else:
+        orders = {o: [e for e in FX.effects_of_order(o) if e in present] for o in FX.ORDERS
+                  if o not in FX.OWN_STRUCTURE}
+    data = {
         "structure": st.name,
         "generator": GENERATOR,
         "params": [str(p) for p in st.params],
         "effects": {e: _effect_info(FX.EFFECTS[e]) for e in present},
-        "orders": {o: [e for e in FX.effects_of_order(o) if e in present] for o in FX.ORDERS},
+        "orders": orders,
         "tensors": tensors,
         "records": records,
     }
+    if exact:
+        data["exact"] = exact
+    return data

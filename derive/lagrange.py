@@ -116,6 +116,8 @@ def _monomials(expr: sp.Expr, fields, markers=()) -> list[tuple[sp.Expr, tuple, 
     syms = list(fields)
     out = []
     for term in sp.Add.make_args(sp.expand(expr)):
+        if term == 0:                        # an energy with no terms (the exact beam's polynomial T)
+            continue
         powers = sp.Poly(term, *syms).monoms()[0] if term.free_symbols & set(syms) else (0,) * len(syms)
         factors = tuple(s for s, p in zip(syms, powers) for _ in range(p))
         coef = sp.simplify(term / sp.Mul(*factors))

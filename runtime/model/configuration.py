@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from derive.effects import EFFECTS, FAMILIES, effects_of_order
+from derive.effects import EFFECTS, FAMILIES, OWN_STRUCTURE, effects_of_order
 
 from .equations import equations, spin_polynomial
 from .parts import Damping, Hub, Tip, unit_plate
@@ -95,20 +95,27 @@ class Configuration:
     def is_extended(self) -> bool:
         return bool(self.families)
 
-    def structure(self, extended: bool | None = None) -> str:
+    def structure(self, extended: bool | None = None, order: str | None = None) -> str:
         """The derived structure: the paper's, or its extension exactly when a family
         is asked for; ``extended`` forces the choice (the extended structure can
-        always stand for the paper's, not the other way round)."""
+        always stand for the paper's, not the other way round).  The ``exact``
+        order has structures of its own (``plate_exact``, ``beam_exact``), which
+        have no extensions yet."""
+        if order in OWN_STRUCTURE:
+            if extended or self.is_extended:
+                raise ValueError(f"the {order} order has no {', '.join(self.families) or 'extended'} terms yet: "
+                                 "use order hoc with a setting angle, tip body or damping")
+            return f"{self.body.structure}_{order}"
         if extended is None:
             extended = self.is_extended
         elif not extended and self.is_extended:
             raise ValueError(f"{self.families} need the extended structure")
         return f"{self.body.structure}_ext" if extended else self.body.structure
 
-    def values(self, extended: bool | None = None) -> dict:
+    def values(self, extended: bool | None = None, order: str | None = None) -> dict:
         """Values of every parameter symbol of the structure (SI)."""
         values = dict(self.body.kernel_parameters(), R=self.hub.R, J_oh=self.hub.J_oh)
-        if self.structure(extended).endswith("_ext"):
+        if self.structure(extended, order).endswith("_ext"):
             values.update(extension_defaults())
             for part in self.parts:
                 values.update(part.parameters())
@@ -128,11 +135,11 @@ class Configuration:
         ``order`` and the families asked for; restricted to the structure's effects;
         minus the vanishing ones (extended structures only: the paper's keep theirs)."""
         fam = self.families
-        structure = self.structure(extended)
+        structure = self.structure(extended, order)
         present = set(equations(structure)["effects"])
         wanted = set(effects_of_order(order, fam) if effects is None else effects)
         chosen = tuple(e for e in EFFECTS if e in wanted and e in present)
-        values = self.values(extended)
+        values = self.values(extended, order)
         dropped = vanishing(structure, chosen, values) if structure.endswith("_ext") else ()
         return Resolution(structure, tuple(e for e in chosen if e not in dropped), dropped, fam, values)
 

@@ -17,10 +17,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from derive.effects import EFFECTS, OWN_STRUCTURE
+
 from ..model.coefficients import coefficient_arrays, damping_matrix, tip_shape
 from ..model.configuration import Configuration
 from ..model.equations import equations, variant_metadata
 from . import build as _build
+from . import exact as _exact
 from . import schemes as _schemes
 
 MOTIONS = ("free", "prescribed")
@@ -74,7 +77,10 @@ class Model:
     def __init__(self, configuration: Configuration, Nx: int, Ny: int, effects, motion: str,
                  extended: bool | None = None, scheme: str | None = None, solver: str | None = None,
                  specialize: bool | None = None):
-        structure = configuration.structure(extended)
+        # an effect set with effects of an order that has structures of its own (exact) selects them
+        own = sorted({EFFECTS[e].order for e in effects if EFFECTS[e].order in OWN_STRUCTURE})
+        self.order = own[0] if own else None
+        structure = configuration.structure(extended, self.order)
         if motion not in MOTIONS:
             raise ValueError(f"motion must be one of {MOTIONS}, not {motion!r}")
         data = equations(structure)
@@ -100,7 +106,7 @@ class Model:
         self._keep = []
         s = self.ffi.new(f"{structure}_model *")
         s.J, s.Nx, s.Ny = self.J, Nx, Ny
-        values = configuration.values(extended)
+        values = configuration.values(extended, self.order)
         self.values = values
         for p in data["params"]:
             setattr(s, p, values[p])
@@ -121,6 +127,9 @@ class Model:
                 tab[k] = self._ptr(arr)
             self._keep.append(tab)
             s.tab = tab
+        self.exact_grid = None
+        if "exact" in meta:
+            self._bind_exact(s, values)
         self.struct = s
         self._fn = {name: getattr(self.lib, f"{self.variant.prefix}_{name}")
                     for name in ("kinetic_energy", "strain_energy", "hub_momentum", "work_size")}
@@ -138,6 +147,21 @@ class Model:
         self.solver = "cholesky"
         if solver != "cholesky":
             self._factor_constant_mass(meta.get("constant_mass", {}))
+
+    def _bind_exact(self, s, values: dict) -> None:
+        """The exact order's grid, tables and scratch (:mod:`runtime.native.exact`)."""
+        g = _exact.grid(self.Nx, self.Ny, self.structure)
+        self.exact_grid = g
+        s.xe, s.xn, s.xg, s.xh = g.xe, g.xn, g.xg, g.xh
+        tables = _exact.tables(self.Nx, self.Ny, values, g, self.structure)
+        tab = self.ffi.new("const double *[]", len(tables))
+        for k, arr in enumerate(tables):
+            tab[k] = self._ptr(arr)
+        self._keep.append(tab)
+        s.xtab = tab
+        self.exact_work = np.zeros(max(1, int(getattr(self.lib, f"{self.variant.prefix}_exact_work_size")(s))))
+        s.xwork = self.ffi.cast("double *", self.exact_work.ctypes.data)
+        self._tip_nodes = _exact.tip_nodes(self.Nx, self.Ny, values, g)
 
     def _factor_constant_mass(self, constant: dict) -> None:
         """Factor a constant modal mass block once (``zero``, ``foac``): the
@@ -214,7 +238,18 @@ class Model:
         return self._fn["hub_momentum"](self.struct, self._dp(q), self._dp(qd), float(Omega))
 
     def tip_shape(self) -> np.ndarray:
+        """``psi_j`` at the tip midpoint (J,): the tip deflection to first order is ``tip_shape @ q`` [m]."""
         return tip_shape(self.Nx, self.Ny)
+
+    def tip_deflection(self, q) -> np.ndarray:
+        """The deflection of the tip midpoint [m] at the states ``q`` ((n, J) or (J,)):
+        ``w(a, b/2) = psi(a, b/2) . q`` for the polynomial orders, the exact
+        ``Z(a, b/2) = int_0^a sin(phi)`` for the exact order."""
+        q = np.asarray(q, dtype=float)
+        if self.exact_grid is None:
+            return q @ self.tip_shape()
+        chi, w = self._tip_nodes
+        return np.sin(q @ chi) @ w
 
     def kernel_info(self) -> dict:
         """Which compiled kernel this model runs: variant, effects, motion, module, flags."""

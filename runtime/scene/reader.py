@@ -17,7 +17,7 @@ try:
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib  # type: ignore[no-redef]
 
-from derive.effects import EFFECTS, ORDERS, effects_of_order
+from derive.effects import EFFECTS, ORDERS, OWN_STRUCTURE, effects_of_order
 
 from ..io.outdir import path_problem
 from ..model.configuration import Configuration
@@ -273,8 +273,6 @@ def body_effects(structure: str) -> tuple[str, ...]:
     """Effects the derived structure has at all (catalog order): every one of the
     paper's effects for the plate; a beam has no lateral foreshortening v_c
     (``foreshortening_inertia_y``).  Read from ``generated/<structure>_equations.json``."""
-    if structure == "plate":
-        return tuple(n for n, e in EFFECTS.items() if e.family is None)
     have = set(equations(structure)["effects"])
     return tuple(n for n in EFFECTS if n in have)
 
@@ -295,6 +293,12 @@ def _read_model(s: "_Section", structure: str = "plate", config: Configuration |
     order = s.choice("order", ORDERS, "model order", default="hoc")
     extended = config is not None and config.is_extended
     families = config.families if config is not None else ()
+    if order in OWN_STRUCTURE:                  # the exact order: a structure of its own
+        try:
+            structure = config.structure(order=order)
+        except ValueError as e:
+            s.fail("order", f"cannot be combined with this scene: {e}", order)
+        extended = False
     if extended:
         have, kept = XT.extended_effects(order, config)
     else:
@@ -306,7 +310,7 @@ def _read_model(s: "_Section", structure: str = "plate", config: Configuration |
     for i, name in enumerate(names):
         XT.check_family(s, i, name, families)
         _check_effect(s, i, name, names[:i], order, kept, structure, have)
-    core = [n for n, e in EFFECTS.items() if e.core]
+    core = [n for n, e in EFFECTS.items() if e.core and n in have]
     vanish = XT.vanishing_core(order, config) if extended else ()
     missing = [n for n in core if n not in names and n not in vanish]
     if missing:

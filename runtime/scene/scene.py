@@ -60,6 +60,8 @@ from pathlib import Path
 from ..plumbing.errors import SceneError, format_value
 from .reader import default_effects, read_scene, read_toml, tomllib
 from .reader import body_effects  # noqa: F401  (public)
+from derive.effects import OWN_STRUCTURE
+
 from ..model.configuration import EXTENSION_PARTS, Configuration
 from ..model.parts import Beam, Damping, Hub, Plate, Tip, unit_plate
 from .sections import (FREE_MOTIONS, KINDS, MAX_MODES, MAX_N_OUT, METHODS,  # noqa: F401
@@ -141,7 +143,8 @@ class Scene:
         d["modes"] = {"Nx": self.modes.Nx, "Ny": self.modes.Ny}
         if self.kind == "time":
             d["model"] = {"order": self.order}
-            if self.effects != default_effects(self.order, self.body.structure):
+            structure = self.body.structure + (f"_{self.order}" if self.order in OWN_STRUCTURE else "")
+            if self.effects != default_effects(self.order, structure):
                 d["model"]["effects"] = list(self.effects)
             d["motion"] = _motion_dict(self.motion)
             d["time"] = dict(vars(self.time))

@@ -45,7 +45,7 @@ def observables(system: System, t: np.ndarray, Y: np.ndarray, V: np.ndarray,
         H[k] = model.hub_momentum(q[k], qd[k], Omega[k])
     s = slice(0, done)
     power = tau[s] * Omega[s]
-    res = Result(scene, "ok", "", t[s], theta[s], Omega[s], q[s], qd[s], tip=q[s] @ model.tip_shape(),
+    res = Result(scene, "ok", "", t[s], theta[s], Omega[s], q[s], qd[s], tip=model.tip_deflection(q[s]),
                  T=T[s], U=U[s], E=T[s] + U[s], H=H[s], tau=tau[s], power=power,
                  work=system.work(V[s], Omega[s], H[s]))
     return res, done == n

@@ -1,0 +1,27 @@
+typedef struct beam_exact_model {
+    int J, Nx, Ny;
+    double a, rhoA, EI, R, J_oh;
+    double *work;
+    int scheme;
+    int nqx, nqz;
+    const double *const *tab;
+    const double *mass_L;
+    const double *mass_x;
+    double mass_sxs;
+    int xe, xn, xg, xh;
+    const double *const *xtab;
+    double *xwork;
+    const double *psi_xx_psi_xx;
+    ...;
+} beam_exact_model;
+size_t beam_exact_exact_work_size(const beam_exact_model *s);
+size_t beam_exact_exact_exact_work_size(const beam_exact_model *s);
+int beam_exact_exact_compiled_sizes(int *sz);
+void beam_exact_exact_free_mass_forces(const beam_exact_model *s, const double *q, const double *qd, double Omega, double tau, double *M, double *Q);
+void beam_exact_exact_free_jacobian(const beam_exact_model *s, const double *q, const double *qd, double Omega, double Omegadot, const double *qdd, double *Jq, double *Jv);
+void beam_exact_exact_prescribed_mass_forces(const beam_exact_model *s, const double *q, const double *qd, double Omega, double Omegadot, double *M, double *Q);
+double beam_exact_exact_hub_torque(const beam_exact_model *s, const double *q, const double *qd, const double *qdd, double Omega, double Omegadot);
+void beam_exact_exact_prescribed_jacobian(const beam_exact_model *s, const double *q, const double *qd, double Omega, double Omegadot, const double *qdd, double *Jq, double *Jqd);
+double beam_exact_exact_kinetic_energy(const beam_exact_model *s, const double *q, const double *qd, double Omega);
+double beam_exact_exact_strain_energy(const beam_exact_model *s, const double *q);
+double beam_exact_exact_hub_momentum(const beam_exact_model *s, const double *q, const double *qd, double Omega);
