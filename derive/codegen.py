@@ -310,7 +310,7 @@ def _render_exact_variant(data: dict, effects) -> dict[str, str]:
 
 
 #: The tables of the exact terms, in ``s->xtab`` order (``templates/exact.c.j2``).
-EXACT_TABLES = ["W", "S", "w", "CHI", "he"]
+EXACT_TABLES = ["W", "S", "w", "XP", "YZ", "he"]
 
 
 def _render_polynomial_variant(data: dict, effects, prefix: str | None = None,

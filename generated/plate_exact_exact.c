@@ -760,110 +760,150 @@ double plate_exact_exact_poly_hub_momentum(const plate_exact_model *s, const dou
  *   exact_spin_coupling
  *   exact_centrifugal
  *
- * Section angle phi = sum_j chi_j q_j at the nodes of a composite Gauss grid along
- * the span (s->xe elements of s->xn nodes, s->xg = xe * xn in all) times s->xh
- * Gauss nodes across the width, p = g * xh + h.  Position fields, running
- * integrals along the span:  X = int cos(phi), Z = int sin(phi); their rates
- * Xd, Zd; the acceleration-free parts of the second rates Xdd0, Zdd0; and the
- * partial fields A[F][k] = dF/dq_k = int dF(phi) chi_k.  Tables (s->xtab, filled
- * by runtime.native.exact):
- *   [0] W[p]     quadrature weight times dA/(dxi dzeta) [m^2 or m]
- *   [1] S[i][j]  element integration matrix int_0^{t_i} l_j(t) dt (xn x xn, per unit element length)
- *   [2] w[j]     Gauss weights of one element (per unit element length)
- *   [3] CHI[j][p] d psi_j / dx at the nodes [1/m]
- *   [4] he       element length along the span [m]
+ * Section angle phi = sum_j chi_j q_j, chi_(r,s) = X_r'(xi) Y_s(zeta), at the nodes of a
+ * composite Gauss grid along the span (s->xe elements of s->xn nodes, s->xg = xe xn in
+ * all) on each of s->xh fibres across the width (Gauss nodes in zeta): p = h xg + g, so
+ * that a fibre is contiguous.  Position fields, running integrals along a fibre:
+ * X = int cos(phi), Z = int sin(phi); their rates Xd, Zd; the acceleration-free parts of
+ * the second rates Xdd0, Zdd0.  The partial fields dF/dq_(r,s) = Y_s(zeta) B_F,r with
+ * B_F,r = int dF(phi) X_r' (the variation acts along the fibre only), so the q rows are
+ * contracted fibre by fibre: O(Nx P) per field and O(Nx^2 P + J^2 xh) for the mass.
+ * Tables (s->xtab, filled by runtime.native.exact):
+ *   [0] W[p]      quadrature weight times dA/(dxi dzeta) [m^2 or m]
+ *   [1] S[i][j]   element integration matrix int_0^{t_i} l_j(t) dt (xn x xn, per unit element length)
+ *   [2] w[j]      Gauss weights of one element (per unit element length)
+ *   [3] XP[r][g]  X_r'(xi_g) / a  [1/m]  (Nx x xg)
+ *   [4] YZ[s][h]  Y_s(zeta_h)            (Ny x xh)
+ *   [5] he        element length along the span [m]
  * Scratch: s->xwork, plate_exact_exact_exact_work_size() doubles.
  */
 #include <stdlib.h>
 
+/* the size macros of the polynomial part are not used below */
+#undef NX
+#undef NY
+#undef NQX
+#undef NQZ
+#undef NJ
+
 #define EXP_ ((size_t)s->xg * (size_t)s->xh)
 
-/* out[p] = int_0^{x_p} f dx along each fibre (zeta node) */
-static void ex_running(const plate_exact_model *s, const double *f, double *out)
+/* out = int_0^x f along each of nfib contiguous fibres of s->xg nodes */
+static void ex_running(const plate_exact_model *s, const double *f, double *out, int nfib)
 {
-    const int H = s->xh, n = s->xn, E = s->xe;
+    const int G = s->xg, n = s->xn, E = s->xe;
     const double *S = s->xtab[1], *w = s->xtab[2];
-    const double he = s->xtab[4][0];
-    for (int h = 0; h < H; ++h) {
+    const double he = s->xtab[5][0];
+    for (int fib = 0; fib < nfib; ++fib) {
+        const double *ff = f + (size_t)fib * G;
+        double *of = out + (size_t)fib * G;
         double carry = 0.0;
         for (int e = 0; e < E; ++e) {
-            const double *fe = f + (size_t)e * n * H + h;
-            double *oe = out + (size_t)e * n * H + h;
+            const double *fe = ff + e * n;
+            double *oe = of + e * n;
             double tot = 0.0;
+            for (int j = 0; j < n; ++j) tot += w[j] * fe[j];
             for (int i = 0; i < n; ++i) {
+                const double *Si = S + i * n;
                 double acc = 0.0;
-                for (int j = 0; j < n; ++j) acc += S[i * n + j] * fe[(size_t)j * H];
-                oe[(size_t)i * H] = carry + he * acc;
+                for (int j = 0; j < n; ++j) acc += Si[j] * fe[j];
+                oe[i] = carry + he * acc;
             }
-            for (int j = 0; j < n; ++j) tot += w[j] * fe[(size_t)j * H];
             carry += he * tot;
         }
     }
 }
 
 typedef struct {
-    double *phi, *phid, *cphi, *sphi, *f, *g1, *g2;
-    double *FX, *FdX, *Fdd0X, *AX;
-    double *FZ, *FdZ, *Fdd0Z, *AZ;
+    double *phi, *phid, *cphi, *sphi, *f, *g1, *g2, *qy, *qdy, *acc, *tmp;
+    double *FX, *FdX, *Fdd0X, *BX;
+    double *FZ, *FdZ, *Fdd0Z, *BZ;
     double *M0, *Rq, *Mq;     /* J, J, J x J: the exact terms of the q rows */
 } ex_state;
 
 /* Scratch doubles of the exact terms in s->xwork. */
 size_t plate_exact_exact_exact_work_size(const plate_exact_model *s)
 {
-    const size_t P = EXP_, J = (size_t)s->J;
-    return (7 + 3 * 2) * P + 2 * J * P + 2 * J + J * J;
+    const size_t P = EXP_, J = (size_t)s->J, NX = (size_t)s->Nx, H = (size_t)s->xh;
+    return (7 + 3 * 2) * P + (2 + 1) * NX * P + 2 * NX * H
+           + NX * NX * H + 2 * J + J * J;
 }
 
-/* The fields at the nodes; with ``partials`` also the A[F][k] (J x P each). */
+/* The fields at the nodes; with ``partials`` also the B[F][r] (Nx x P each). */
 static ex_state ex_fields(const plate_exact_model *s, const double *q, const double *qd, int partials)
 {
     const size_t P = EXP_;
-    const int J = s->J;
-    const double *CHI = s->xtab[3];
+    const int J = s->J, NX = s->Nx, NY = s->Ny, G = s->xg, H = s->xh;
+    const double *XP = s->xtab[3], *YZ = s->xtab[4];
     double *w = s->xwork;
     ex_state x;
     x.phi = w; w += P; x.phid = w; w += P; x.cphi = w; w += P; x.sphi = w; w += P; x.f = w; w += P;
     x.g1 = w; w += P; x.g2 = w; w += P;
     x.FX = w; w += P; x.FdX = w; w += P; x.Fdd0X = w; w += P;
-    x.AX = w; w += (size_t)J * P;
+    x.BX = w; w += (size_t)NX * P;
     x.FZ = w; w += P; x.FdZ = w; w += P; x.Fdd0Z = w; w += P;
-    x.AZ = w; w += (size_t)J * P;
+    x.BZ = w; w += (size_t)NX * P;
+    x.qy = w; w += (size_t)NX * H; x.qdy = w; w += (size_t)NX * H;
+    x.acc = w; w += (size_t)NX * NX * H;
+    x.tmp = w; w += (size_t)NX * P;
     x.M0 = w; w += J; x.Rq = w; w += J; x.Mq = w;
-    for (size_t p = 0; p < P; ++p) { x.phi[p] = 0.0; x.phid[p] = 0.0; }
-    for (int j = 0; j < J; ++j) {
-        const double *c = CHI + (size_t)j * P;
-        const double qj = q[j], qdj = qd ? qd[j] : 0.0;
-        for (size_t p = 0; p < P; ++p) { x.phi[p] += qj * c[p]; x.phid[p] += qdj * c[p]; }
+    /* qy[r][h] = sum_s q_(r,s) Y_s(zeta_h); phi[h][g] = sum_r qy[r][h] X_r'(xi_g) */
+    for (int r = 0; r < NX; ++r)
+        for (int h = 0; h < H; ++h) {
+            double a0 = 0.0, a1 = 0.0;
+            for (int sj = 0; sj < NY; ++sj) {
+                const double y = YZ[(size_t)sj * H + h];
+                a0 += q[r * NY + sj] * y;
+                a1 += (qd ? qd[r * NY + sj] : 0.0) * y;
+            }
+            x.qy[(size_t)r * H + h] = a0;
+            x.qdy[(size_t)r * H + h] = a1;
+        }
+    for (int h = 0; h < H; ++h) {
+        double *ph = x.phi + (size_t)h * G, *pd = x.phid + (size_t)h * G;
+        for (int g = 0; g < G; ++g) { ph[g] = 0.0; pd[g] = 0.0; }
+        for (int r = 0; r < NX; ++r) {
+            const double *xr = XP + (size_t)r * G;
+            const double c0 = x.qy[(size_t)r * H + h], c1 = x.qdy[(size_t)r * H + h];
+            for (int g = 0; g < G; ++g) { ph[g] += c0 * xr[g]; pd[g] += c1 * xr[g]; }
+        }
     }
     for (size_t p = 0; p < P; ++p) { x.cphi[p] = cos(x.phi[p]); x.sphi[p] = sin(x.phi[p]); }
     /* X = int cphi, its rate and the acceleration-free part of its second rate */
     for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p]; (void)cphi; (void)sphi; x.f[p] = cphi; }
-    ex_running(s, x.f, x.FX);
+    ex_running(s, x.f, x.FX, H);
     for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p], phid = x.phid[p]; (void)cphi; (void)sphi; (void)phid; x.f[p] = -phid*sphi; }
-    ex_running(s, x.f, x.FdX);
+    ex_running(s, x.f, x.FdX, H);
     for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p], phid = x.phid[p]; (void)cphi; (void)sphi; (void)phid; x.f[p] = -cphi*pow(phid, 2); }
-    ex_running(s, x.f, x.Fdd0X);
+    ex_running(s, x.f, x.Fdd0X, H);
     if (partials) {
-        for (int k = 0; k < J; ++k) {
-            const double *c = CHI + (size_t)k * P;
-            for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p]; (void)cphi; (void)sphi; x.f[p] = (-sphi) * c[p]; }
-            ex_running(s, x.f, x.AX + (size_t)k * P);
+        /* BX[r][h][g] = int (-sphi) X_r' along fibre h */
+        for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p]; (void)cphi; (void)sphi; x.f[p] = -sphi; }
+        for (int r = 0; r < NX; ++r) {
+            const double *xr = XP + (size_t)r * G;
+            double *br = x.tmp + (size_t)r * P;
+            for (int h = 0; h < H; ++h)
+                for (int g = 0; g < G; ++g) br[(size_t)h * G + g] = x.f[(size_t)h * G + g] * xr[g];
         }
+        ex_running(s, x.tmp, x.BX, NX * H);
     }
     /* Z = int sphi, its rate and the acceleration-free part of its second rate */
     for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p]; (void)cphi; (void)sphi; x.f[p] = sphi; }
-    ex_running(s, x.f, x.FZ);
+    ex_running(s, x.f, x.FZ, H);
     for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p], phid = x.phid[p]; (void)cphi; (void)sphi; (void)phid; x.f[p] = cphi*phid; }
-    ex_running(s, x.f, x.FdZ);
+    ex_running(s, x.f, x.FdZ, H);
     for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p], phid = x.phid[p]; (void)cphi; (void)sphi; (void)phid; x.f[p] = -pow(phid, 2)*sphi; }
-    ex_running(s, x.f, x.Fdd0Z);
+    ex_running(s, x.f, x.Fdd0Z, H);
     if (partials) {
-        for (int k = 0; k < J; ++k) {
-            const double *c = CHI + (size_t)k * P;
-            for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p]; (void)cphi; (void)sphi; x.f[p] = (cphi) * c[p]; }
-            ex_running(s, x.f, x.AZ + (size_t)k * P);
+        /* BZ[r][h][g] = int (cphi) X_r' along fibre h */
+        for (size_t p = 0; p < P; ++p) { const double cphi = x.cphi[p], sphi = x.sphi[p]; (void)cphi; (void)sphi; x.f[p] = cphi; }
+        for (int r = 0; r < NX; ++r) {
+            const double *xr = XP + (size_t)r * G;
+            double *br = x.tmp + (size_t)r * P;
+            for (int h = 0; h < H; ++h)
+                for (int g = 0; g < G; ++g) br[(size_t)h * G + g] = x.f[(size_t)h * G + g] * xr[g];
         }
+        ex_running(s, x.tmp, x.BZ, NX * H);
     }
     return x;
 }
@@ -875,6 +915,20 @@ static ex_state ex_fields(const plate_exact_model *s, const double *q, const dou
     (void)Z; (void)Zd; (void)Zdd0; \
     (void)Omega;
 
+/* sum_p g[p] B[r][p] per fibre, spread over the width modes: out[(r,s)] += sum_h Y_s(h) sum_g ... */
+static void ex_project(const plate_exact_model *s, const double *g, const double *B, double *out)
+{
+    const int NX = s->Nx, NY = s->Ny, G = s->xg, H = s->xh;
+    const double *YZ = s->xtab[4];
+    for (int r = 0; r < NX; ++r)
+        for (int h = 0; h < H; ++h) {
+            const double *br = B + (size_t)r * EXP_ + (size_t)h * G, *gh = g + (size_t)h * G;
+            double acc = 0.0;
+            for (int k = 0; k < G; ++k) acc += gh[k] * br[k];
+            for (int sj = 0; sj < NY; ++sj) out[r * NY + sj] += YZ[(size_t)sj * H + h] * acc;
+        }
+}
+
 /* The exact terms of the equations into the state's M0, Rq (the q rows' theta coupling and
  * forces) and, with ``mass``, Mq (J x J); returns M00 and R0 (the theta row) through pointers. */
 static ex_state ex_mass_forces(const plate_exact_model *s, const double *q, const double *qd, double Omega,
@@ -883,8 +937,8 @@ static ex_state ex_mass_forces(const plate_exact_model *s, const double *q, cons
     const double a = s->a, b = s->b, h = s->h, rho = s->rho, D = s->D, mu = s->mu, R = s->R, J_oh = s->J_oh;
     (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
     const size_t P = EXP_;
-    const int J = s->J;
-    const double *W = s->xtab[0];
+    const int J = s->J, NX = s->Nx, NY = s->Ny, G = s->xg, H = s->xh;
+    const double *W = s->xtab[0], *YZ = s->xtab[4];
     ex_state x = ex_fields(s, q, qd, 1);
     double m00 = 0.0, r0 = 0.0;
     for (size_t p = 0; p < P; ++p) {
@@ -895,64 +949,67 @@ static ex_state ex_mass_forces(const plate_exact_model *s, const double *q, cons
     *M00 = m00;
     *R0 = r0;
     memset(x.M0, 0, sizeof(double) * 2 * (size_t)J);
-    /* theta-q coupling and forces through the field X: sum_p W (M0_X, Rq_X) AX[k] */
+    /* theta-q coupling and forces through the field X: sum_p W (M0_X, Rq_X) dF/dq */
     for (size_t p = 0; p < P; ++p) {
         EX_POINT
         x.g1[p] = W[p] * ((Z*h*rho));
         x.g2[p] = W[p] * ((Xdd0*h*rho) + (2*Omega*Zd*h*rho) + (-pow(Omega, 2)*R*h*rho - pow(Omega, 2)*X*h*rho));
     }
-    for (int k = 0; k < J; ++k) {
-        const double *A = x.AX + (size_t)k * P;
-        double c = 0.0, r = 0.0;
-        for (size_t p = 0; p < P; ++p) { c += x.g1[p] * A[p]; r += x.g2[p] * A[p]; }
-        x.M0[k] += c;
-        x.Rq[k] += r;
-    }
-    /* theta-q coupling and forces through the field Z: sum_p W (M0_Z, Rq_Z) AZ[k] */
+    ex_project(s, x.g1, x.BX, x.M0);
+    ex_project(s, x.g2, x.BX, x.Rq);
+    /* theta-q coupling and forces through the field Z: sum_p W (M0_Z, Rq_Z) dF/dq */
     for (size_t p = 0; p < P; ++p) {
         EX_POINT
         x.g1[p] = W[p] * ((-R*h*rho - X*h*rho));
         x.g2[p] = W[p] * ((Zdd0*h*rho) + (-2*Omega*Xd*h*rho) + (-pow(Omega, 2)*Z*h*rho));
     }
-    for (int k = 0; k < J; ++k) {
-        const double *A = x.AZ + (size_t)k * P;
-        double c = 0.0, r = 0.0;
-        for (size_t p = 0; p < P; ++p) { c += x.g1[p] * A[p]; r += x.g2[p] * A[p]; }
-        x.M0[k] += c;
-        x.Rq[k] += r;
-    }
+    ex_project(s, x.g1, x.BZ, x.M0);
+    ex_project(s, x.g2, x.BZ, x.Rq);
     if (!mass)
         return x;
-    memset(x.Mq, 0, sizeof(double) * (size_t)J * (size_t)J);
-    /* q-q mass: sum_p W Mq_ab A_a[k] A_b[j] */
+    /* q-q mass: Mq[(r,s)][(r',s')] = sum_h Y_s Y_s' sum_g W Mq_ab B_a,r B_b,r' */
+    memset(x.acc, 0, sizeof(double) * (size_t)NX * NX * H);
     for (size_t p = 0; p < P; ++p) {
         EX_POINT
         x.g1[p] = W[p] * ((h*rho));
     }
-    for (int k = 0; k < J; ++k) {
-        const double *Ak = x.AX + (size_t)k * P;
-        for (int j = k; j < J; ++j) {
-            const double *Aj = x.AX + (size_t)j * P;
-            double acc = 0.0;
-            for (size_t p = 0; p < P; ++p) acc += x.g1[p] * Ak[p] * Aj[p];
-            x.Mq[(size_t)k * J + j] += acc;
-            if (j != k) x.Mq[(size_t)j * J + k] += acc;
+    for (int h = 0; h < H; ++h) {
+        const double *gh = x.g1 + (size_t)h * G;
+        for (int r = 0; r < NX; ++r) {
+            const double *br = x.BX + (size_t)r * P + (size_t)h * G;
+            for (int r2 = 0; r2 < NX; ++r2) {
+                const double *b2 = x.BX + (size_t)r2 * P + (size_t)h * G;
+                double acc = 0.0;
+                for (int k = 0; k < G; ++k) acc += gh[k] * br[k] * b2[k];
+                x.acc[((size_t)h * NX + r) * NX + r2] += acc;
+            }
         }
     }
     for (size_t p = 0; p < P; ++p) {
         EX_POINT
         x.g1[p] = W[p] * ((h*rho));
     }
-    for (int k = 0; k < J; ++k) {
-        const double *Ak = x.AZ + (size_t)k * P;
-        for (int j = k; j < J; ++j) {
-            const double *Aj = x.AZ + (size_t)j * P;
-            double acc = 0.0;
-            for (size_t p = 0; p < P; ++p) acc += x.g1[p] * Ak[p] * Aj[p];
-            x.Mq[(size_t)k * J + j] += acc;
-            if (j != k) x.Mq[(size_t)j * J + k] += acc;
+    for (int h = 0; h < H; ++h) {
+        const double *gh = x.g1 + (size_t)h * G;
+        for (int r = 0; r < NX; ++r) {
+            const double *br = x.BZ + (size_t)r * P + (size_t)h * G;
+            for (int r2 = 0; r2 < NX; ++r2) {
+                const double *b2 = x.BZ + (size_t)r2 * P + (size_t)h * G;
+                double acc = 0.0;
+                for (int k = 0; k < G; ++k) acc += gh[k] * br[k] * b2[k];
+                x.acc[((size_t)h * NX + r) * NX + r2] += acc;
+            }
         }
     }
+    for (int r = 0; r < NX; ++r)
+        for (int sj = 0; sj < NY; ++sj)
+            for (int r2 = 0; r2 < NX; ++r2)
+                for (int s2 = 0; s2 < NY; ++s2) {
+                    double acc = 0.0;
+                    for (int h = 0; h < H; ++h)
+                        acc += YZ[(size_t)sj * H + h] * YZ[(size_t)s2 * H + h] * x.acc[((size_t)h * NX + r) * NX + r2];
+                    x.Mq[(size_t)(r * NY + sj) * J + r2 * NY + s2] = acc;
+                }
     return x;
 }
 

@@ -73,10 +73,11 @@ def _nodes(g: ExactGrid) -> tuple[np.ndarray, np.ndarray]:
 
 
 def tables(nx: int, ny: int, values: dict, g: ExactGrid, structure: str) -> list[np.ndarray]:
-    """The tables ``[W, S, w, CHI, he]`` of ``s->xtab`` (``templates/exact.c.j2``):
-    weights times the area element [m^2 or m], the element integration matrix and
-    Gauss weights (per unit element length), ``d psi_j / dx`` at the nodes [1/m]
-    (J x P, ``p = g xh + h``) and the element length [m]."""
+    """The tables ``[W, S, w, XP, YZ, he]`` of ``s->xtab`` (``templates/exact.c.j2``):
+    weights times the area element [m^2 or m] at ``p = h xg + g``, the element
+    integration matrix and Gauss weights (per unit element length), ``X_r'(xi)/a``
+    at the span nodes [1/m] (Nx x xg), ``Y_s(zeta)`` at the width nodes (Ny x xh)
+    and the element length [m]."""
     a = float(values["a"])
     xi, wx = _nodes(g)
     if structure.startswith("beam"):
@@ -85,13 +86,12 @@ def tables(nx: int, ny: int, values: dict, g: ExactGrid, structure: str) -> list
         z, wzz = np.polynomial.legendre.leggauss(g.xh)
         zeta, wz, area = (z + 1.0) / 2.0, wzz / 2.0, a * float(values["b"])
     basis = B.ClampedChebyshevBasis()
-    X1 = np.stack([B.evaluate(B.deriv(p), xi) for p in basis.x_functions(nx)]) / a     # (Nx, G) [1/m]
-    Y = np.stack([B.evaluate(p, zeta) for p in basis.y_functions(ny)])                   # (Ny, H)
-    CHI = np.einsum("rg,sh->rsgh", X1, Y).reshape(nx * ny, g.xg * g.xh)
-    W = (np.outer(wx, wz) * area).ravel()
+    XP = np.stack([B.evaluate(B.deriv(p), xi) for p in basis.x_functions(nx)]) / a     # (Nx, G) [1/m]
+    YZ = np.stack([B.evaluate(p, zeta) for p in basis.y_functions(ny)])                  # (Ny, H)
+    W = (np.outer(wz, wx) * area).ravel()                                                # p = h G + g
     _, w, S = _element(g.xn)
     return [np.ascontiguousarray(W), np.ascontiguousarray(S.ravel()), np.ascontiguousarray(w),
-            np.ascontiguousarray(CHI), np.array([a / g.xe])]
+            np.ascontiguousarray(XP), np.ascontiguousarray(YZ), np.array([a / g.xe])]
 
 
 def tip_nodes(nx: int, ny: int, values: dict, g: ExactGrid, zeta: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
