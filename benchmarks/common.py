@@ -1,16 +1,21 @@
-"""Shared benchmark helpers: machine description, thread-CPU timing of
-interleaved contenders, the machine's FMA peak, markdown tables."""
+"""Shared benchmark helpers: the machine and versions (runtime's provenance, so a
+benchmark describes its machine as every result does), thread-CPU timing of
+interleaved contenders, the machine's FMA peak, markdown tables.
+
+The benchmarks time what users call (``runtime.build_model``, ``simulate``,
+``modal``, ``sweep``) through the public API.  Where they time one layer below
+it (the C right-hand side in a loop, a contraction scheme, the size-generic
+module), they import that stage's module, because that layer is what is
+measured: a Python call around it would add its own overhead to the number.
+"""
 from __future__ import annotations
 
 import os
-import platform
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:          # run from a checkout without installing
@@ -18,47 +23,35 @@ if str(ROOT) not in sys.path:          # run from a checkout without installing
 CACHE = Path(os.environ.get("ROTPLATE_BENCH_CACHE", ROOT / "benchmarks" / ".cache"))
 
 
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor()
-
-
 def versions() -> dict:
-    import cffi
-    import scipy
+    """The software versions of a result (``runtime.io.provenance.environment``),
+    with SymPy and the benchmark-only baselines."""
     import sympy
-    out = {"python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
-           "sympy": sympy.__version__, "cffi": cffi.__version__}
+
+    from runtime.io.provenance import environment
+    out = dict(environment(), sympy=sympy.__version__)
     try:
         import Cython
         import pydy
         out.update(pydy=pydy.__version__, cython=Cython.__version__)
     except ImportError:
         pass
-    try:
-        cc = subprocess.run(["cc", "--version"], capture_output=True, text=True, check=True).stdout
-        out["cc"] = cc.splitlines()[0]
-    except (OSError, subprocess.CalledProcessError):
-        pass
     return out
+
+
+def machine_info() -> dict:
+    """The machine of a result (``runtime.io.provenance.machine``), with the BLAS
+    threads and the kernels' compiler flags."""
+    from runtime.io.provenance import machine
+    from runtime.native.build import CFLAGS
+    return dict(machine(), blas_threads=os.environ.get("ROTPLATE_THREADS", "1"), cflags=list(CFLAGS))
 
 
 def machine() -> str:
     """One line: CPU, cores, versions (the text the older benchmarks print)."""
-    import scipy
-    return (f"{cpu_model()}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"NumPy {np.__version__}, SciPy {scipy.__version__}; BLAS threads pinned to 1")
-
-
-def machine_info() -> dict:
-    from runtime.native.build import CFLAGS
-    return {"cpu": cpu_model(), "cores": os.cpu_count(), "platform": platform.platform(),
-            "blas_threads": os.environ.get("ROTPLATE_THREADS", "1"), "cflags": list(CFLAGS)}
+    m, v = machine_info(), versions()
+    return (f"{m['cpu']}, {m['cores']} cores, Python {v['python']}, NumPy {v['numpy']}, SciPy {v['scipy']}; "
+            f"BLAS threads pinned to {m['blas_threads']}")
 
 
 def interleaved(contenders: dict, rounds: int = 3) -> dict:

@@ -11,6 +11,16 @@ sizes of every order, motion and structure and compares them with the generic
 ones to 1e-13, and ``tests/test_packaging.py`` runs the installed package in a
 clean environment with the default, specialized, build.  ``tools/test.sh``
 prebuilds with the same setting.
+
+Which API the tests use: the user-facing behaviour (scenes, runs, files, the
+command line, ``runtime.__all__``) through the public API, as a user would
+(``tests/test_api.py`` checks that list and its docstrings).  Tests of one
+stage's contract (the derivation against an independent evaluation, a
+kernel against the reference Lagrangian, the pencil against the float model,
+the C integrator's pause/resume) import that stage's module directly: the
+contract is the stage's, not the public API's, and testing it only through
+``simulate`` would hide which layer broke.  ``tests/test_layers.py`` keeps the
+stages' own imports in order.
 """
 import os
 

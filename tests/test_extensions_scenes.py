@@ -52,7 +52,9 @@ def test_paper_scenes_keep_the_paper_structure_and_effects(name):
 def test_the_model_orders_alone_are_the_papers():
     for order in ("zero", "foac", "hoc"):
         assert not any(EFFECTS[e].family for e in effects_of_order(order))
-    assert set(effects_of_order("hoc", FAMILIES)) == set(EFFECTS)
+    # every effect but the exact order's own (which act on the exact structures alone)
+    own = {n for n, e in EFFECTS.items() if e.order == "exact"}
+    assert own and set(effects_of_order("hoc", FAMILIES)) == set(EFFECTS) - own
 
 
 def test_effects_follow_the_sections_and_vanishing_terms_are_left_out():

@@ -160,6 +160,29 @@ def test_compare_overlays_any_time_scenes(tmp_path):
     assert _cli("compare", "scenes/torque5_hoc.toml", "--out", str(tmp_path / "x")).returncode == 2
 
 
+def test_compare_overlays_the_orders_of_one_scene(tmp_path):
+    """--orders runs one scene in each order: at 60 N m the exact order is about 10 %
+    below hoc at the same modes and time; at 5 N m they agree to 0.1 %."""
+    sets = ["--set", "time.t_end=0.6", "--set", "time.n_out=121"]
+    p = _cli("compare", "scenes/torque60_hoc.toml", "--orders", "hoc,exact", *sets, "--out", str(tmp_path / "c"))
+    assert p.returncode == 0, p.stderr
+    s = json.loads((tmp_path / "c" / "summary.json").read_text())
+    assert [r["scene"] for r in s["runs"]] == ["torque60_hoc", "torque60_exact"]
+    d = s["differences"][0]
+    assert d["against"] == "torque60_hoc" and 0.85 < d["peak_ratio"] < 0.95
+    assert load_scene(tmp_path / "c" / "scene_2_torque60_exact.toml").order == "exact"
+    p = _cli("compare", "scenes/torque5_hoc.toml", "--orders", "hoc,exact", "--set", "time.t_end=2",
+             "--set", "output.plots=false", "--out", str(tmp_path / "s"))
+    assert p.returncode == 0, p.stderr
+    d = json.loads((tmp_path / "s" / "summary.json").read_text())["differences"][0]
+    assert abs(d["peak_ratio"] - 1) < 1e-3
+    # bad orders, and a scene an order does not fit: one line, exit 2, nothing written
+    p = _cli("compare", "scenes/torque5_hoc.toml", "--orders", "hoc,exactly", "--out", str(tmp_path / "x"))
+    assert p.returncode == 2 and "--orders" in p.stderr and "Traceback" not in p.stderr
+    p = _cli("compare", "scenes/torque5_tip_damped_hoc.toml", "--orders", "hoc,exact", "--out", str(tmp_path / "y"))
+    assert p.returncode == 2 and "model.order" in p.stderr and not (tmp_path / "y").exists()
+
+
 def test_tip_figure_labels_a_beam_and_marks_a_stop():
     from runtime.transient.simulate import simulate
     from runtime.plots.time import tip_figure

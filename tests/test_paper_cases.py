@@ -68,11 +68,13 @@ def test_torque5_hoc_and_foac_agree_near_paper(torque5):
 
 
 def test_torque60_hoc_large_deflection_is_bounded(torque60):
-    """Fig. 3(b): hoc peak about 0.31 m, bounded over the whole run."""
+    """Fig. 3(b): hoc peak about 0.31 m, bounded over the whole run, the integration
+    checks passed; its model error (about 10 %, docs/physics.md section 2.2) is warned."""
     r = torque60["hoc"]
     assert r.status == "ok" and r.t_stop == pytest.approx(6.0)
     assert r.peak_tip[0] == pytest.approx(0.31, rel=0.10)
-    assert all(c["passed"] for c in r.checks.values()), r.warnings
+    assert all(c["passed"] for k, c in r.checks.items() if k != "model_error"), r.warnings
+    assert not r.checks["model_error"]["passed"] and 0.05 < r.checks["model_error"]["value"] < 0.2
 
 
 def test_torque60_foac_diverges_with_its_cause(torque60):

@@ -538,7 +538,7 @@ def test_ints_are_accepted_where_floats_are_expected():
 
 
 def test_explicit_effect_subset_is_resolved_in_catalog_order():
-    core = [n for n, e in EFFECTS.items() if e.core]
+    core = [n for n, e in EFFECTS.items() if e.core and e.order != "exact"]     # the plate's core
     scene = scene_from_dict(with_(T, model__order="foac",
                                   model__effects=["centrifugal_stiffening"] + core[::-1]))
     assert scene.effects == tuple(n for n in EFFECTS if n in core or n == "centrifugal_stiffening")

@@ -65,18 +65,23 @@ def time_limit(seconds: int):
 @pytest.mark.parametrize("tau0", [60.0, 100.0])
 def test_large_deflection_hoc_is_bounded_and_conservative(tau0):
     r = simulate(scene("torque60_hoc", motion={"tau0": tau0}, integrator={"rtol": 1e-10, "atol": 1e-12}))
-    assert r.status == "ok", r.message
+    assert r.status in ("ok", "invalid"), r.message
     assert np.all(np.isfinite(r.q))
     assert r.checks["energy_drift"]["value"] < 1e-7
     assert r.checks["momentum_drift"]["value"] < 1e-7
     peak = r.peak_tip[0]
+    err = r.checks["model_error"]
     if tau0 == 60.0:
-        assert r.checks["deflection_validity"]["passed"]
+        # stable and conservative, but 11 % from the exact order: the run says so
+        assert r.status == "ok", r.message
+        assert not err["passed"] and 0.05 < err["value"] < 0.25
+        assert "order exact is right" in err["message"]
     else:
-        # bounded (a few lengths at most), but past the model's validity: said so
+        # bounded (a few lengths at most), but far past the model's validity: the
+        # integration is fine, the answer is not, and the status says which
         assert 1.0 < peak < 5.0
-        assert not r.checks["deflection_validity"]["passed"]
-        assert "exceeds the body length" in r.checks["deflection_validity"]["message"]
+        assert r.status == "invalid", r.message
+        assert err["value"] > 0.5
 
 
 # --------------------------------------------------------------------------

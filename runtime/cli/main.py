@@ -50,6 +50,17 @@ def _relative_tolerance(text: str) -> float:
     return x
 
 
+def _orders(text: str) -> tuple[str, ...]:
+    """argparse type: a comma-separated list of model orders, each once."""
+    from derive.effects import ORDERS
+    orders = tuple(o.strip() for o in text.split(",") if o.strip())
+    bad = [o for o in orders if o not in ORDERS]
+    if not orders or bad or len(set(orders)) != len(orders):
+        raise argparse.ArgumentTypeError(f"expected distinct model orders from {', '.join(ORDERS)} "
+                                         f"separated by commas, got {text!r}")
+    return orders
+
+
 def _dpi(text: str) -> int:
     """argparse type: a PNG resolution in the range a scene's [output] dpi accepts."""
     from ..plots.figures import MAX_DPI, MIN_DPI
@@ -84,6 +95,8 @@ def _parser() -> argparse.ArgumentParser:
     _scene_arguments(run, "time-domain")
     run.add_argument("--out", help="output directory (default: the scene's output.dir)")
     run.add_argument("--quiet", action="store_true", help="no progress bar")
+    run.add_argument("--check-modes", action="store_true",
+                     help="also run the next richer basis and state the mode truncation (model.check_modes)")
     ex = sub.add_parser("explain", help="show the effects, kernel variant and coefficient arrays a scene uses")
     _scene_arguments(ex, "any")
     modes = sub.add_parser("modes", help="modal analysis / veering sweep of a modal scene")
@@ -124,6 +137,9 @@ def _parser() -> argparse.ArgumentParser:
                      help="change one value in every scene, validated like the files (repeatable)")
     cmp.add_argument("--out", help="output directory (default: out/compare_<first>_<second>...)")
     cmp.add_argument("--title", help="title of the figure")
+    cmp.add_argument("--orders", type=_orders, metavar="ORDER,ORDER,...",
+                     help="run every scene in each of these model orders (zero, foac, hoc, exact), "
+                          "e.g. --orders hoc,exact: one scene is then enough")
     pap = sub.add_parser("paper", help="regenerate the paper's tables and figures beside its published values")
     pap.add_argument("--out", default="out/paper", help="output directory (default: out/paper)")
     pap.add_argument("--quick", action="store_true",

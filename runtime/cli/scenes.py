@@ -14,6 +14,8 @@ def cmd_run(args) -> int:
     from ..io.provenance import command_line
     from ..transient.simulate import model_for, simulate
 
+    if args.check_modes:
+        args.changes = list(args.changes) + ["model.check_modes=true"]
     scene = scene_of(args, "time", "`run`")
     out = output_folder(args, scene)
     ready_cache()
@@ -35,6 +37,9 @@ def cmd_run(args) -> int:
         print(f"  {c['message']}")
     for d in res.diagnostics.values():
         print(f"  note: {d['message']}")
+    if "mode_truncation" not in res.checks:
+        print("  note: mode truncation not checked (`rotplate run --check-modes` runs the next richer basis; "
+              "`rotplate cost` measures the mode ladder)")
     measured = _measured_costs(scene, res)
     if measured:
         print(f"  note: {measured}")

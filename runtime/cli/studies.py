@@ -109,12 +109,13 @@ def cmd_sweep(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    """``rotplate compare SCENE ... [--example NAME ...] [--set K=V ...] [--out DIR] [--title T]``:
-    checks every scene and the output folder before any work, runs the scenes,
-    writes the comparison as one set, prints the runs and the differences."""
+    """``rotplate compare SCENE ... [--example NAME ...] [--orders O,O,...] [--set K=V ...] [--out DIR]
+    [--title T]``: checks every scene and the output folder before any work, runs the scenes
+    (each in every order of ``--orders``), writes the comparison as one set, prints the runs and
+    the differences."""
     from ..plumbing.resources import example_path
     from ..scene.scene import load_scene, parse_assignments
-    from ..studies.compare import compare_scenes
+    from ..studies.compare import compare_scenes, in_order
     from ..transient.simulate import simulate
 
     changes = parse_assignments(list(args.changes or []))
@@ -124,9 +125,13 @@ def cmd_compare(args) -> int:
             paths.append(example_path(name))
         except KeyError:
             raise UsageError(f"--example {name!r} is not a shipped scene; `rotplate examples` lists them") from None
-    if len(paths) < 2:
-        raise UsageError("`compare` needs at least two time scenes (files or --example NAME)")
+    orders = tuple(args.orders or ())
+    if len(paths) * max(len(orders), 1) < 2:
+        raise UsageError("`compare` needs at least two time scenes (files or --example NAME), "
+                         "or one scene and --orders with two or more orders")
     scenes = [load_scene(p, kind="time", command="`compare`", changes=changes) for p in paths]
+    if orders:
+        scenes = [in_order(sc, o) for sc in scenes for o in orders]
     default = Path("out") / ("compare_" + "_".join(sc.name for sc in scenes))[:200]
     out, what = (Path(args.out), f"--out {args.out}") if args.out is not None else \
         (default, f"default output folder {default}")

@@ -34,10 +34,14 @@ from derive.effects import EFFECTS, FAMILIES, OWN_STRUCTURE, effects_of_order
 from .equations import equations, spin_polynomial
 from .parts import Damping, Hub, Tip, unit_plate
 
-__all__ = ["Configuration", "Resolution", "vanishing", "extension_defaults", "EXTENSION_PARTS"]
+__all__ = ["Configuration", "Resolution", "vanishing", "extension_defaults", "EXTENSION_PARTS", "PRESTRESSES"]
 
 #: The extension parts a configuration may carry besides its hub (field name -> class).
 EXTENSION_PARTS = {"tip": Tip, "damping": Damping}
+
+#: The centrifugal prestress fields of the linearized analyses: the paper's fibre-wise
+#: one, and the consistent plane-stress one (runtime.model.prestress).
+PRESTRESSES = ("fibre", "plane_stress")
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .coefficients import coefficient_arrays
-from .configuration import Configuration
+from derive.effects import OWN_STRUCTURE
+
+from .configuration import PRESTRESSES, Configuration
 from .equations import equations, spin_polynomial
 from .parts import Hub, unit_plate
 
@@ -63,7 +65,7 @@ def _matrix(rec: dict, arrays: dict) -> np.ndarray:
 
 
 def linear_model(configuration: Configuration, Nx: int, Ny: int, order: str = "foac", effects=None,
-                 extended: bool | None = None) -> LinearModel:
+                 extended: bool | None = None, prestress: str = "fibre") -> LinearModel:
     """Linearized free-vibration matrices of a model order (or an effect set).
 
     Parameters
@@ -72,12 +74,17 @@ def linear_model(configuration: Configuration, Nx: int, Ny: int, order: str = "f
         Body, hub, tip body and damping (SI units).
     Nx, Ny : int
         Assumed modes (``J = Nx Ny``).
-    order : {"zero", "foac", "hoc"}
-        Model order (linearized about ``q = 0``, ``foac`` and ``hoc`` agree).
+    order : {"zero", "foac", "hoc", "exact"}
+        Model order (linearized about ``q = 0``, ``foac``, ``hoc`` and ``exact`` agree:
+        the exact order is linearized through the ``foac`` records).
     effects : sequence of str, optional
         An explicit effect set instead of the order's.
     extended : bool, optional
         Force the extended structure.
+    prestress : {"fibre", "plane_stress"}
+        The centrifugal prestress of the geometric stiffness: the paper's
+        fibre-wise field, or the consistent plane-stress field of the clamped
+        plate (:mod:`runtime.model.prestress`; the paper's plate only).
 
     Returns
     -------
@@ -85,14 +92,23 @@ def linear_model(configuration: Configuration, Nx: int, Ny: int, order: str = "f
         ``M``, ``K0``, ``K2`` (J x J) [kg, N/m, kg], ``C`` with damping, ``F2`` with a
         centrifugal twist.
     """
+    if prestress not in PRESTRESSES:
+        raise ValueError(f"prestress must be one of {PRESTRESSES}, not {prestress!r}")
+    if order in OWN_STRUCTURE:                   # the exact order agrees with foac to second order
+        order = "foac"
     res = configuration.resolve(order, effects=effects, extended=extended)
     structure, values = res.structure, res.values
+    consistent = prestress == "plane_stress"
+    if consistent and structure != "plate":
+        raise ValueError("the plane-stress prestress is derived for the paper's plate only (no beam, "
+                         f"setting angle, tip body or damping); this configuration is {structure}")
     data = equations(structure)
     effects = set(res.effects)
     linear = lambda r: r["effect"] in effects and r["tensor"] is not None and \
         sorted(r["slots"]) in (["m", "n"], ["m", "q"])  # noqa: E731
     mass = [r for r in data["records"]["Mmn"] if linear(r)]
-    stiff = [r for r in data["records"]["Rm"] if linear(r)]
+    stiff = [r for r in data["records"]["Rm"] if linear(r)
+             and not (consistent and r["effect"] == "centrifugal_stiffening")]
     damp = [r for r in data["records"]["Rm"] if r["effect"] in effects and r["tensor"] is not None
             and sorted(r["slots"]) == ["m", "qd"]]
     force = [r for r in data["records"]["Rm"] if r["effect"] in effects and r["tensor"] is not None
@@ -120,6 +136,10 @@ def linear_model(configuration: Configuration, Nx: int, Ny: int, order: str = "f
             raise AssertionError(f"stiffness term odd in Omega: {r}")
         K0 += poly.get(0, 0.0) * _matrix(r, arrays)
         K2 += poly.get(2, 0.0) * _matrix(r, arrays)
+    if consistent:
+        from .prestress import geometric_stiffness_si
+        pl, hub = configuration.body, configuration.hub
+        K2 += geometric_stiffness_si(pl.a, pl.b, pl.h, pl.rho, pl.E, pl.mu, hub.R, Nx, Ny)
     sym = lambda A: (A + A.T) / 2  # noqa: E731  (exact up to rounding)
     return LinearModel(sym(M), sym(K0), sym(K2), None if C is None else sym(C), F2)
 

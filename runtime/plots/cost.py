@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-ORDER_MARKERS = {"zero": "v", "foac": "s", "hoc": "o"}
+ORDER_MARKERS = {"zero": "v", "foac": "s", "hoc": "o", "exact": "D"}
 METHOD_COLORS = {"dop853": "tab:blue", "dopri5": "tab:cyan", "scipy-dop853": "tab:purple",
                  "scipy-rk45": "tab:pink", "radau": "tab:red", "bdf": "tab:orange"}
 METHOD_LINES = {"dop853": "-", "dopri5": "--", "scipy-dop853": "-.", "scipy-rk45": ":", "radau": "-", "bdf": "--"}
@@ -142,7 +142,7 @@ def _stability_panel(ax, report, runs):
     """nfev versus rtol per method, with the explicit stability floor."""
     lad = report.ladder
     nx, ny = lad.sweep_modes
-    order = "hoc" if "hoc" in lad.orders else lad.orders[-1]
+    order = lad.reference_order
     for method in lad.methods:
         rs = sorted([r for r in runs if r.config.order == order and r.config.method == method
                      and r.status in ("ok", "diverged") and r.nfev], key=lambda r: r.config.rtol)
@@ -194,20 +194,20 @@ def _modes_panels(report, axes):
                   ls=ls_rtol.get(rtol, "-"), ms=5, mfc="none" if order == "foac" else None)
         handles.append(Line2D([], [], label=f"{order} {method} {rtol:.0e}", **kw))
         e = [(r.config.J, r.peak_err) for r in ok if _finite(r.peak_err)
-             and not (r.config.order == "hoc" and r.config.J == report.reference.config.J)]
+             and not (r.config.order == lad.reference_order and r.config.J == report.reference.config.J)]
         if e:
             axes[0].semilogy(*zip(*e), **kw, label=f"{order} {method} {rtol:.0e}")
         w = [(r.config.J, r.time(clock)) for r in ok if _finite(r.time(clock))]
         if w:
             axes[1].loglog(*zip(*w), **kw)
             for r in ok:
-                if np.isfinite(r.h_omega) and r.config.order == "hoc" and rtol == min(lad.mode_rtols):
+                if np.isfinite(r.h_omega) and r.config.order == lad.reference_order and rtol == min(lad.mode_rtols):
                     axes[1].annotate(f"h*w={r.h_omega:.2g}", (r.config.J, r.time(clock)), fontsize=6,
                                      xytext=(2, -8), textcoords="offset points", color=kw["color"])
         ew = [(r.time(clock), r.peak_err) for r in ok if _finite(r.time(clock)) and _finite(r.peak_err)]
         if ew:
             axes[2].loglog(*zip(*ew), **kw)
-            if order == "hoc" and rtol == min(lad.mode_rtols):
+            if order == lad.reference_order and rtol == min(lad.mode_rtols):
                 for r in ok:
                     if _finite(r.time(clock)) and _finite(r.peak_err):
                         axes[2].annotate(r.config.modes, (r.time(clock), r.peak_err), fontsize=6, xytext=(2, 2),

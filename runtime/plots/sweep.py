@@ -6,9 +6,10 @@ Time-domain sweeps (the response is the peak tip deflection):
   one line per model order when ``model.order`` is an axis, diverged points
   marked where they stopped;
 * two numeric axes: ``map_<order>.<fmt>``, a map of the response; with
-  ``model.order`` as a third axis and ``hoc`` among its values, every lower
-  order gets ``departure_<order>.<fmt>``: its relative departure from ``hoc``,
-  diverged cells hatched and the 1 % contour drawn.
+  ``model.order`` as a third axis, every order but the richest one swept
+  (zero < foac < hoc < exact) gets ``departure_<order>.<fmt>``: its relative
+  departure from that reference, diverged cells hatched and the 1 % and 5 %
+  contours drawn.
 
 Modal sweeps:
 
@@ -30,13 +31,18 @@ import math
 
 import numpy as np
 
+from derive.effects import ORDERS
+
 from .figures import COLUMN, figure_bytes, new_figure, style
 
-__all__ = ["sweep_figures", "campbell_crossings", "field_label", "DEPARTURE", "SPIN_FIELDS"]
+__all__ = ["sweep_figures", "campbell_crossings", "field_label", "DEPARTURES", "SPIN_FIELDS"]
 
-#: The relative departure from hoc drawn as a contour on the maps.
-DEPARTURE = 0.01
-_ORDER_STYLE = {"zero": ("#D55E00", ":"), "foac": ("#0072B2", "--"), "hoc": ("k", "-")}
+#: Statuses of points whose run reached its end (an "invalid" one is drawn: its value is the model's).
+FINISHED = ("ok", "invalid")
+#: The relative departures from the reference order drawn as contours on the maps (with their line styles).
+DEPARTURES = {0.01: "-", 0.05: "--"}
+_ORDER_STYLE = {"zero": ("#D55E00", ":"), "foac": ("#0072B2", "--"), "hoc": ("k", "-"),
+                "exact": ("#009E73", "-")}
 #: Fields that are a hub speed [rad/s]: a response against them is read against the body's first frequency.
 SPIN_FIELDS = ("motion.Omega_s", "motion.Omega", "motion.Omega1")
 
@@ -85,12 +91,13 @@ def _time_figures(sw, df, first_frequency) -> dict:
         for order in by_order:
             sel = df[df["model.order"] == order] if orders else df
             out[f"map_{order}"] = _map(sw, sel, params, f"peak tip deflection, {order}")
-        if orders and "hoc" in by_order:
-            ref = df[df["model.order"] == "hoc"]
+        if orders and len(by_order) > 1:
+            reference = max(by_order, key=ORDERS.index)       # the richest order of the sweep
+            ref = df[df["model.order"] == reference]
             for order in by_order:
-                if order != "hoc":
+                if order != reference:
                     out[f"departure_{order}"] = _departure(sw, df[df["model.order"] == order], ref, params,
-                                                               order)
+                                                           order, reference)
         return out
     return {}
 
@@ -100,14 +107,14 @@ def _response(sw, df, axis, order_axis, first):
     (its peak, taken where the run stopped, would swamp the scale)."""
     fig, ax = new_figure(COLUMN, 2.8)
     orders = list(order_axis.values) if order_axis else [sw.base.order]
-    ok_peaks = df.loc[df["status"] == "ok", "peak_tip_deflection"].to_numpy(float)
+    ok_peaks = df.loc[df["status"].isin(FINISHED), "peak_tip_deflection"].to_numpy(float)
     top = 1.25 * float(np.nanmax(ok_peaks)) if ok_peaks.size else 1.0
     marked = False
     for order in orders:
         sel = df[df["model.order"] == order] if order_axis else df
         sel = sel.sort_values(axis.field)
         color, ls = _ORDER_STYLE.get(order, ("0.4", "-"))
-        ok = (sel["status"] == "ok").to_numpy()
+        ok = sel["status"].isin(FINISHED).to_numpy()
         x, y = sel[axis.field].to_numpy(float), sel["peak_tip_deflection"].to_numpy(float)
         ax.plot(x[ok], y[ok], ls, color=color, marker="o", ms=3, label=order)
         bad = (sel["status"] == "diverged").to_numpy()
@@ -151,7 +158,7 @@ def _hatch(ax, xs, ys, S, label="diverged"):
     first = True
     for i in range(len(ys)):
         for j in range(len(xs)):
-            if S[i, j] not in ("ok", None):
+            if S[i, j] not in FINISHED + (None,):
                 ax.add_patch(Rectangle((ex[j], ey[i]), ex[j + 1] - ex[j], ey[i + 1] - ey[i], fill=False,
                                        hatch="///", edgecolor="#D55E00", lw=0, label=label if first else None))
                 first = False
@@ -161,7 +168,7 @@ def _hatch(ax, xs, ys, S, label="diverged"):
 def _map(sw, sel, params, title):
     xs, ys, Z, S = _grid(sel, params, "peak_tip_deflection")
     fig, ax = new_figure(COLUMN, 3.0)
-    Zm = np.where(S == "ok", Z, np.nan)
+    Zm = np.where(np.isin(S, FINISHED), Z, np.nan)
     m = ax.pcolormesh(_edges(xs), _edges(ys), Zm, cmap="viridis", shading="flat")
     fig.colorbar(m, ax=ax, label="peak tip deflection [m]")
     if _hatch(ax, xs, ys, S):
@@ -171,13 +178,13 @@ def _map(sw, sel, params, title):
     return fig
 
 
-def _departure(sw, sel, ref, params, order):
+def _departure(sw, sel, ref, params, order, reference):
     import matplotlib.colors as mcolors
     xs, ys, Z, S = _grid(sel, params, "peak_tip_deflection")
     _, _, Zr, Sr = _grid(ref, params, "peak_tip_deflection")
     with np.errstate(invalid="ignore", divide="ignore"):
         rel = np.abs(Z - Zr) / np.abs(Zr)
-    ok = (S == "ok") & (Sr == "ok")
+    ok = np.isin(S, FINISHED) & np.isin(Sr, FINISHED)
     rel = np.where(ok, rel, np.nan)
     fig, ax = new_figure(COLUMN, 3.0)
     finite = rel[np.isfinite(rel) & (rel > 0)]
@@ -185,14 +192,15 @@ def _departure(sw, sel, ref, params, order):
     hi = max(float(finite.max()), lo * 10) if finite.size else 1.0
     m = ax.pcolormesh(_edges(xs), _edges(ys), np.maximum(rel, lo), cmap="magma_r", shading="flat",
                       norm=mcolors.LogNorm(vmin=lo, vmax=hi))
-    fig.colorbar(m, ax=ax, label=f"|peak({order}) - peak(hoc)| / peak(hoc)")
+    fig.colorbar(m, ax=ax, label=f"|peak({order}) - peak({reference})| / peak({reference})")
     handles = []
-    if np.isfinite(rel).sum() >= 4 and xs.size > 1 and ys.size > 1 and np.nanmin(rel) < DEPARTURE < np.nanmax(rel):
-        X, Y = np.meshgrid(xs, ys)
-        cs = ax.contour(X, Y, rel, levels=[DEPARTURE], colors="w", linewidths=1.5)
-        ax.clabel(cs, fmt={DEPARTURE: f"{DEPARTURE:.0%}"}, fontsize=6.5)
-        from matplotlib.lines import Line2D
-        handles.append(Line2D([], [], color="w", lw=1.5, label=f"{DEPARTURE:.0%} departure from hoc"))
+    from matplotlib.lines import Line2D
+    for level, ls in DEPARTURES.items():
+        if np.isfinite(rel).sum() >= 4 and xs.size > 1 and ys.size > 1 and np.nanmin(rel) < level < np.nanmax(rel):
+            X, Y = np.meshgrid(xs, ys)
+            cs = ax.contour(X, Y, rel, levels=[level], colors="w", linewidths=1.5, linestyles=ls)
+            ax.clabel(cs, fmt={level: f"{level:.0%}"}, fontsize=6.5)
+            handles.append(Line2D([], [], color="w", lw=1.5, ls=ls, label=f"{level:.0%} departure from {reference}"))
     if _hatch(ax, xs, ys, S, label=f"{order} diverged"):
         from matplotlib.patches import Patch
         handles.append(Patch(fill=False, hatch="///", edgecolor="#D55E00", label=f"{order} diverged"))
@@ -200,7 +208,7 @@ def _departure(sw, sel, ref, params, order):
         ax.legend(handles=handles, loc="upper right", fontsize=6.5, facecolor="0.6", frameon=True)
     ax.grid(False)
     ax.set(xlabel=field_label(params[0].field), ylabel=field_label(params[1].field),
-           title=f"{sw.name}: where {order} departs from hoc")
+           title=f"{sw.name}: where {order} departs from {reference}")
     return fig
 
 

@@ -20,7 +20,7 @@ except ModuleNotFoundError:  # Python 3.10
 from derive.effects import EFFECTS, ORDERS, OWN_STRUCTURE, effects_of_order
 
 from ..io.outdir import path_problem
-from ..model.configuration import Configuration
+from ..model.configuration import PRESTRESSES, Configuration
 from ..model.equations import equations
 from ..model.parts import Beam, Hub, Plate, unit_plate
 from ..plumbing.errors import SceneError
@@ -117,16 +117,18 @@ def _build_time_scene(d, source, name, kind, description, check_output=True) -> 
     hub = _read_hub(_Section("hub", d, source))
     parts = _read_extensions(d, source)
     modes = _read_modes(_Section("modes", d, source), beam=beam is not None)
-    order, effects = _read_model(_Section("model", d, source),
-                                 "beam" if beam is not None else "plate",
+    model_section = _Section("model", d, source)
+    order, effects = _read_model(model_section, "beam" if beam is not None else "plate",
                                  Configuration(beam if beam is not None else plate, hub, **parts))
+    check_modes = model_section.boolean("check_modes", default=False)
     motion = _read_motion(_Section("motion", d, source), modes)
     time = _read_time(_Section("time", d, source))
     integrator = _read_integrator(_Section("integrator", d, source), time)
     output = _read_output(_Section("output", d, source), name, check_output)
     return dict(name=name, kind=kind, description=description, order=order, effects=effects,
                 plate=plate, hub=hub, modes=modes, motion=motion, time=time, integrator=integrator,
-                output=output, modal=None, source=source, beam=beam, **_extension_fields(parts))
+                output=output, modal=None, source=source, beam=beam, check_modes=check_modes,
+                **_extension_fields(parts))
 
 
 def _build_modal_scene(d, source, name, kind, description, check_output=True) -> dict:
@@ -141,6 +143,10 @@ def _build_modal_scene(d, source, name, kind, description, check_output=True) ->
     output = _read_output(_Section("output", d, source), name, check_output)
     effects = effects_of_order("foac")
     config = Configuration(plate or unit_plate(modal.sigma, modal.mu), hub, **parts)
+    if modal.prestress != "fibre" and config.is_extended:
+        raise SceneError(f"= \"{modal.prestress}\" is for the paper's plate: the consistent prestress of a plate "
+                         f"with {', '.join(config.families)} is not derived; use prestress = \"fibre\"",
+                         field="modal.prestress", source=source)
     if config.is_extended:
         effects = XT.resolved_effects("foac", None, config)
     return dict(name=name, kind=kind, description=description, order="foac",
@@ -481,7 +487,8 @@ def _read_modal(s: "_Section", plate: Plate | None, hub: Hub, hub_section: "_Sec
     n_freq = s.integer("n_freq", "number of frequencies n_freq", 1, modes.J,
                        default=min(8, modes.J), limit_text=f"J = Nx*Ny = {modes.J}")
     track = s.choice("track", TRACKS, "mode tracking method", default="mac")
-    return Modal(sigma, mu, delta, gamma, omega, n_freq, track)
+    prestress = s.choice("prestress", PRESTRESSES, "prestress field", default="fibre")
+    return Modal(sigma, mu, delta, gamma, omega, n_freq, track, prestress)
 
 
 def _modal_shape(s: "_Section", plate: Plate | None) -> tuple[float, float]:

@@ -33,7 +33,8 @@ Format (defaults in parentheses)::
                  exactly one of [plate] and [beam] (Chen, Zhang & Hong 2013 beam, Fig. 5)
     [hub]        R [m] (0.0), J_oh [kg m^2] (0.0)
     [modes]      Nx, Ny: integers 1..12 (MAX_MODES); with a [beam] only Nx (Ny absent or 1)
-    [model]      order = "zero" | "foac" | "hoc" ("hoc"), effects = [...] (all effects of the order)
+    [model]      order = "zero" | "foac" | "hoc" | "exact" ("hoc"), effects = [...] (all effects of the
+                 order), check_modes (false): also run the next richer basis, to state the truncation
     [motion]     type + its parameters (MOTION_PARAMETERS), q0, qd0 [m, m/s], theta0 [rad],
                  Omega0 [rad/s] for torque-driven and free motion
     [time]       t_end [s] (required), n_out (2001)
@@ -89,7 +90,8 @@ class Scene:
     beam (a time scene's body when it has a [beam] section, else None; ``body`` is
     whichever of beam and plate the scene has);
     motion, time, integrator (None for modal scenes); output; modal (None for
-    time scenes); source: the file it came from (not compared); tip, damping:
+    time scenes); check_modes: a time scene also runs the next richer basis to
+    state its mode truncation; source: the file it came from (not compared); tip, damping:
     the [tip] and [damping] sections (None without them; hub.setting_angle is the
     third extension, runtime.model.configuration).
     Modal scenes always use the linearized foac model (docs/physics.md section 3).
@@ -112,6 +114,8 @@ class Scene:
     beam: "Beam | None" = None
     tip: "Tip | None" = None
     damping: "Damping | None" = None
+    #: time scenes: also run the next richer basis and state the mode truncation ([model] check_modes)
+    check_modes: bool = False
 
     @property
     def body(self) -> "Plate | Beam":
@@ -143,6 +147,8 @@ class Scene:
         d["modes"] = {"Nx": self.modes.Nx, "Ny": self.modes.Ny}
         if self.kind == "time":
             d["model"] = {"order": self.order}
+            if self.check_modes:
+                d["model"]["check_modes"] = True
             structure = self.body.structure + (f"_{self.order}" if self.order in OWN_STRUCTURE else "")
             if self.effects != default_effects(self.order, structure):
                 d["model"]["effects"] = list(self.effects)
@@ -212,6 +218,8 @@ def _modal_dict(scene: Scene) -> dict:
     else:
         d["gamma"] = list(md.gamma)
     d.update(n_freq=md.n_freq, track=md.track)
+    if md.prestress != "fibre":            # written when not the paper's
+        d["prestress"] = md.prestress
     return d
 
 

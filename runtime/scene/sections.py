@@ -104,13 +104,13 @@ _SECTION_KEYS = {
     "beam": ("L", "rhoA", "EI"),
     "hub": ("R", "J_oh", "setting_angle"),
     "modes": ("Nx", "Ny"),
-    "model": ("order", "effects"),
+    "model": ("order", "effects", "check_modes"),
     "motion": ("type", "Omega_s", "T", "Omega", "Omega0", "Omega1", "tau0", "tau", "t",
                "q0", "qd0", "theta0"),
     "time": ("t_end", "n_out"),
     "integrator": ("method", "rtol", "atol", "max_step", "max_steps", "max_wall_time"),
     "output": ("dir", "plots", "csv", "netcdf", "format", "dpi"),
-    "modal": ("sigma", "mu", "delta", "gamma", "gamma_range", "Omega", "n_freq", "track"),
+    "modal": ("sigma", "mu", "delta", "gamma", "gamma_range", "Omega", "n_freq", "track", "prestress"),
     "tip": ("mass", "inertia"),
     "damping": ("stiffness_proportional", "mass_proportional"),
 }
@@ -238,7 +238,9 @@ class Modal:
     sigma = a/b [-], mu [-], delta = R/a [-],
     gamma: dimensionless spins ``Omega T*`` (strictly increasing, >= 0),
     Omega: the spins in rad/s when the scene gave them (then gamma = Omega T*), else None,
-    n_freq: number of frequencies reported (1..J), track: "mac" | "sorted".
+    n_freq: number of frequencies reported (1..J), track: "mac" | "sorted",
+    prestress: "fibre" (the paper's fibre-wise centrifugal field) or "plane_stress"
+    (the consistent membrane state of the clamped plate, ``runtime.model.prestress``).
     """
 
     sigma: float
@@ -248,5 +250,7 @@ class Modal:
     Omega: tuple[float, ...] | None
     n_freq: int
     track: str = "mac"
+    #: the centrifugal prestress: "fibre" (the paper's) or "plane_stress" (runtime.model.prestress)
+    prestress: str = "fibre"
 
 

@@ -47,7 +47,7 @@ from ..scene.scene import Modes, Scene, body_effects
 from ..transient.simulate import Result, simulate
 
 __all__ = ["equivalent_beam", "beam_scene_for", "compare_plate_beam", "PlateBeamComparison",
-           "beam_chordwise_frequencies", "write_doc_figures", "Comparison", "compare_scenes"]
+           "beam_chordwise_frequencies", "write_doc_figures", "Comparison", "compare_scenes", "in_order"]
 
 STIFFNESS = ("narrow", "wide")
 
@@ -227,6 +227,20 @@ class Comparison:
             return list(rd.written)
 
 
+def in_order(scene: Scene, order: str) -> Scene:
+    """The scene in another model order, with the order's own effects, named after
+    it (``torque60_hoc`` in ``exact`` is ``torque60_exact``; a name without an
+    order suffix gets one).  Raises SceneError (naming the field) when the scene's
+    sections do not fit that order."""
+    from derive.effects import ORDERS
+    stem = scene.name
+    for o in ORDERS:
+        if stem.endswith(f"_{o}"):
+            stem = stem[:-len(o) - 1]
+            break
+    return scene.replace({"model.order": order, "model.effects": None, "scene.name": f"{stem}_{order}"})
+
+
 def compare_scenes(scenes, results=None, labels=None) -> Comparison:
     """Time scenes run and set side by side (model orders, plate and beam, parameter sets).
 
@@ -317,11 +331,13 @@ def write_doc_figures(out_dir="docs/figures", scenes_dir="scenes") -> list[Path]
 
     with style():
         fig, ax = new_figure(PAGE, 3.0)
-        for order, line in (("zero", ":"), ("foac", "-"), ("hoc", "--")):
+        # the exact order underneath, wide and grey: the reference the others are read against
+        for order, kw in (("exact", dict(color="0.7", lw=3.0)), ("zero", dict(ls=":", color="C0")),
+                          ("foac", dict(ls="-", color="C1")), ("hoc", dict(ls="--", color="C2"))):
             r = simulate(load_scene(sc / f"beam_kane_{order}.toml"))
-            label = f"{order}" + (f" ({r.status} at t = {r.t_stop:.2f} s)" if r.status != "ok" else
+            label = f"{order}" + (f" ({r.status} at t = {r.t_stop:.2f} s)" if r.status not in ("ok", "invalid") else
                                   f" (peak {r.peak_tip[0]:.4f} m at {r.peak_tip[1]:.2f} s)")
-            ax.plot(r.t, r.tip, line, label=label)
+            ax.plot(r.t, r.tip, label=label, **kw)
         ax.set(xlabel="t [s]", ylabel="tip deflection w(L) [m]\n(> 0: lags the rotation)",
                ylim=(-0.2, 1.0), title="Kane et al. 1987 spin-up: L = 10 m, Omega_s = 6 rad/s, T = 15 s")
         ax.legend()

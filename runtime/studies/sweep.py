@@ -43,9 +43,9 @@ __all__ = ["sweep", "SweepResult", "TIME_FIGURES", "POINT_STATUSES"]
 
 #: Figures of a time-domain point in points.csv (then the checks' residuals).
 TIME_FIGURES = ("peak_tip_deflection", "peak_tip_time", "t_stop", "rhs_evaluations", "steps", "wall_time")
-CHECKS = ("power_balance", "energy_drift", "momentum_drift", "deflection_validity")
+CHECKS = ("power_balance", "energy_drift", "momentum_drift", "model_error", "mode_truncation")
 #: Statuses of a sweep row: a run's own status, or what happened to the point.
-POINT_STATUSES = ("ok", "diverged", "failed", "stopped", "interrupted", "pending")
+POINT_STATUSES = ("ok", "invalid", "diverged", "failed", "stopped", "interrupted", "pending")
 
 
 @dataclass

@@ -4,13 +4,15 @@
   always, and while the hub turns freely the drift of ``T + U`` (or that it
   never increases, with damping) and of the hub angular momentum; each a
   relative residual against ``CHECK_FACTOR`` times the run's rtol;
-* :func:`validity`: the deflection against the body length;
+* :func:`model_error`: the model order's error at the run's deflection,
+  estimated from the law measured against the exact order;
 * :func:`stiffness_diagnosis`: whether the explicit steps were set by the
   stability limit of the highest assumed mode rather than by the tolerance.
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -18,22 +20,101 @@ from ..native.kernels import Model
 from .integrate import EXPLICIT_STABILITY
 from .result import Result
 
-__all__ = ["physics_checks", "power_balance_check", "validity", "stiffness_diagnosis", "CHECK_FACTOR",
-           "STABILITY_LIMIT"]
+__all__ = ["physics_checks", "power_balance_check", "model_error", "ErrorLaw", "stiffness_diagnosis", "CHECK_FACTOR",
+           "STABILITY_LIMIT", "MODEL_ERROR_LAW", "MODEL_ERROR_WARN", "MODEL_ERROR_INVALID"]
 
 #: Physics checks are flagged when the relative residual exceeds this many rtol.
 CHECK_FACTOR = 1e4
 
 
-def validity(res: Result, length: float) -> dict:
-    """|w_tip| <= body length: beyond it the second-order foreshortening
-    u_c = -1/2 int w_x^2 (and any model built on it) has left its validity."""
+class ErrorLaw(NamedTuple):
+    """How far an order's peak tip deflection is from the exact order's: about
+    ``c r^2``, with ``c`` in ``[lo, hi]`` over the calibration cases and at most
+    ``floor`` where ``r`` is small.  ``variable``: what ``r`` is, ``"deflection"``
+    (``peak / L``: the orders that truncate the geometry) or ``"spin"``
+    (``Omega_max / omega_1``: the order without centrifugal stiffening)."""
+
+    variable: str
+    c: float
+    lo: float
+    hi: float
+    floor: float
+
+
+#: The model error of the polynomial orders, measured against the exact order
+#: (``python docs/scripts/model_error_law.py`` -> docs/figures/model_error/law.json:
+#: 29 torque-pulse and spin-up cases of the paper's plate, its equivalent beam and
+#: Kane's beam at the same modes and tolerance; docs/physics.md section 2.2).
+#: tests/test_exact.py checks that these numbers are that file's, rounded outwards.
+MODEL_ERROR_LAW = {"hoc": ErrorLaw("deflection", 1.0, 0.7, 1.35, 1e-3),
+                   "foac": ErrorLaw("deflection", 0.32, 0.18, 0.57, 8e-4),
+                   "zero": ErrorLaw("spin", 0.34, 0.0067, 1.6, 0.015)}
+#: A run whose estimated model error of the peak (the upper one) exceeds this is warned ...
+MODEL_ERROR_WARN = 0.01
+#: ... and one whose estimate (median c) exceeds this ends as "invalid": far outside its order.
+MODEL_ERROR_INVALID = 0.5
+
+
+def model_error(res: Result, order: str, length: float, first_frequency: float | None = None,
+                families: tuple[str, ...] = ()) -> dict:
+    """The estimated model error of the run's peak tip deflection against the exact order.
+
+    Parameters
+    ----------
+    res : Result
+        The run (its peak tip deflection [m] and hub speeds [rad/s]).
+    order : str
+        Its model order; the exact order has no model error along the span.
+    length : float
+        Body length L [m].
+    first_frequency : float, optional
+        The body's first natural frequency at rest omega_1 [rad/s]; needed by the
+        orders whose law is in the spin (``zero``).
+    families : tuple of str
+        The configuration's extension families (setting angle, tip body,
+        damping): the law was measured without them (the exact order has none
+        yet), so with any of them the error is not estimated, and said so.
+
+    Returns
+    -------
+    dict
+        ``value`` (the median estimate ``c r^2``), ``upper`` (``max(hi r^2, floor)``),
+        ``passed`` (``upper`` at most ``MODEL_ERROR_WARN``), ``r`` and its meaning,
+        and a message that names the order that would be right when it fails.
+    """
     peak, t_peak = res.peak_tip
-    ok = bool(np.isfinite(peak) and peak <= length)
-    msg = (f"tip deflection within the body length ({peak:.3g} m <= {length:g} m)" if ok else
-           f"WARNING tip deflection {peak:.3g} m exceeds the body length {length:g} m at t = {t_peak:.4g} s: "
-           "outside the validity of the foreshortening model")
-    return {"value": peak / length, "bound": 1.0, "passed": ok, "message": msg}
+    ratio = peak / length if np.isfinite(peak) else math.inf
+    if order not in MODEL_ERROR_LAW:
+        return {"value": 0.0, "bound": MODEL_ERROR_WARN, "passed": True, "upper": 0.0, "peak_over_length": ratio,
+                "message": f"model error: none along the span (order {order}: inextensible fibres, exact "
+                           "rotation and foreshortening; width bending and twist to first order)"}
+    if families:
+        return {"value": float("nan"), "bound": MODEL_ERROR_WARN, "passed": True, "upper": float("nan"),
+                "peak_over_length": ratio,
+                "message": f"model error: not estimated with {', '.join(families)} (the exact order has no such "
+                           "terms yet, so the law was measured without them)"}
+    law = MODEL_ERROR_LAW[order]
+    if law.variable == "spin":
+        Om = float(np.max(np.abs(res.Omega))) if res.Omega.size else 0.0
+        r = Om / first_frequency if first_frequency else math.inf
+        what = f"Omega_max / omega_1 = {r:.3g} (no centrifugal stiffening)"
+    else:
+        r = ratio
+        what = f"w/L = {r:.3g}"
+    est, upper = law.c * r ** 2, max(law.hi * r ** 2, law.floor)
+    passed = bool(np.isfinite(upper) and upper <= MODEL_ERROR_WARN)
+    msg = (f"model error of the peak ({order}): about {_pct(est)} (up to {_pct(upper)}; c r^2 with {what}, "
+           f"c = {law.c:g} [{law.lo:g}, {law.hi:g}] measured against the exact order)")
+    if not passed:
+        msg = (f"WARNING {msg} exceeds {MODEL_ERROR_WARN:.0%} at t = {t_peak:.4g} s: "
+               "order exact is right here")
+    return {"value": float(est), "bound": MODEL_ERROR_WARN, "passed": passed, "upper": float(upper),
+            "r": float(r), "variable": law.variable, "peak_over_length": float(ratio), "law": list(law),
+            "message": msg}
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.2g} %" if math.isfinite(x) else "unbounded"
 
 
 #: Largest |h lambda| on the imaginary axis for which the explicit methods are

@@ -40,6 +40,8 @@ DAMPING_SERIES = ("dissipation", "dissipated")
 #: What a run can end as.
 STATUSES = {
     "ok": "reached t_end",
+    "invalid": "reached t_end, but far outside the model order's validity: the estimated model error "
+               "of the peak exceeds 50 % (the exact order is right there)",
     "diverged": "the model left its domain (mass matrix lost positive definiteness, unbounded "
                 "deflection, non-finite state, or a step collapse at a singularity)",
     "failed": "the integrator could not continue although the model stayed in its domain",

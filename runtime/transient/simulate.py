@@ -42,13 +42,65 @@ from ..io.provenance import provenance
 from ..native.kernels import Model, build_model
 from ..plumbing.signals import StopFlag, stop_requests
 from ..scene.scene import Scene, validated
-from .checks import physics_checks, stiffness_diagnosis, validity
+from .checks import MODEL_ERROR_INVALID, model_error, physics_checks, stiffness_diagnosis
 from .integrate import C_METHODS, integrate_c, integrate_scipy
 from .observables import add_dissipation, observables
 from .result import Result
 from .system import System
 
 __all__ = ["simulate", "model_for"]
+
+
+def richer_modes(scene: Scene) -> tuple[int, int] | None:
+    """The next richer basis of a scene: one more mode along the span (the
+    deflection the tip reports varies most along it), or None at the limit."""
+    from ..scene.sections import MAX_MODES
+    nx = scene.modes.Nx + 1
+    return (nx, scene.modes.Ny) if nx <= MAX_MODES else None
+
+
+def _first_frequency(model: Model) -> float:
+    """The body's first natural frequency at rest [rad/s] (its linear model)."""
+    from ..model.linear import linear_model
+    lm = linear_model(model.configuration, model.Nx, model.Ny, order="zero")
+    return float(lm.frequencies(0.0)[0])
+
+
+def _percent(x: float) -> str:
+    """A relative change as a percentage with two significant digits."""
+    return f"{100 * x:.2g} %"
+
+
+def mode_truncation(scene: Scene, res: Result, stop: StopFlag | None = None) -> dict:
+    """The run again with the next richer basis (:func:`richer_modes`): how much the peak
+    tip deflection and the tip history change, relative to the peak.  A lower bound of
+    the truncation error (the change of one step); fails above 1 %."""
+    bound = 0.01
+    modes = richer_modes(scene)
+    m = scene.motion
+    if modes is None or any(m.q0) or any(m.qd0) or res.t.size < 2:
+        why = ("the basis is at its limit" if modes is None else "the run starts from a deflected state tied to "
+               "its modes" if any(m.q0) or any(m.qd0) else "the run has no trajectory")
+        return {"value": float("nan"), "bound": bound, "passed": True, "message": f"mode truncation: not checked ({why})"}
+    changes = {"modes.Nx": modes[0], "model.check_modes": None}
+    if scene.beam is None:
+        changes["modes.Ny"] = modes[1]
+    rich = simulate(scene.replace(changes), stop=stop)
+    n = min(rich.t.size, res.t.size)
+    peak = res.peak_tip[0]
+    d_peak = abs(rich.peak_tip[0] - peak) / peak if peak > 0 else float("nan")
+    d_hist = float(np.max(np.abs(rich.tip[:n] - res.tip[:n]))) / peak if peak > 0 and n else float("nan")
+    passed = bool(rich.status in ("ok", "invalid") and np.isfinite(d_peak) and d_peak <= bound)
+    where = f"{scene.modes.Nx}x{scene.modes.Ny} to {modes[0]}x{modes[1]} modes"
+    if rich.status not in ("ok", "invalid"):
+        msg = f"WARNING mode truncation: the richer basis ({where}) ended as {rich.status}: {rich.message}"
+    else:
+        msg = (f"mode truncation: the peak changes by {_percent(d_peak)} from {where} (the tip history by up to "
+               f"{_percent(d_hist)} of the peak)")
+        if not passed:
+            msg = f"WARNING {msg}: more than {bound:.0%}; the basis is not converged for this result"
+    return {"value": float(d_peak), "bound": bound, "passed": passed, "history": d_hist,
+            "modes": list(modes), "richer_peak": float(rich.peak_tip[0]), "message": msg}
 
 
 def model_for(scene: Scene) -> Model:
@@ -120,7 +172,16 @@ def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None
     res.t_stop = float(res.t[-1]) if res.t.size else 0.0
     res.free_from = system.drive.free_from
     res.checks = physics_checks(res, system.drive.free_from, integ.rtol)
-    res.checks["deflection_validity"] = validity(res, scene.body.length)
+    families = model.configuration.families
+    omega_1 = _first_frequency(model) if scene.order == "zero" and not families else None
+    err = res.checks["model_error"] = model_error(res, scene.order, scene.body.length, omega_1, families)
+    if res.status == "ok" and err["value"] > MODEL_ERROR_INVALID:
+        res.status = "invalid"
+        res.message = (f"the estimated model error of the peak is {err['value']:.0%} (order {scene.order}, "
+                       f"peak {res.peak_tip[0]:.3g} m = {err['peak_over_length']:.2g} body lengths): far "
+                       "outside the order's validity; order exact is right here")
+    if scene.check_modes:
+        res.checks["mode_truncation"] = mode_truncation(scene, res, stop)
     if integ.method in C_METHODS and res.nstep:
         res.diagnostics["stiffness"] = stiffness_diagnosis(model, res, integ.method)
     res.provenance = provenance(kernel=model.kernel_info(), command=command)

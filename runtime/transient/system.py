@@ -21,8 +21,8 @@ from .drive import Drive
 __all__ = ["System", "DIVERGENCE_LENGTHS"]
 
 #: A run is stopped as diverged when |w_tip| exceeds this many body lengths:
-#: no bounded motion gets there (the model is already outside its validity
-#: beyond one length, which the ``deflection_validity`` check reports).
+#: no bounded motion gets there (a polynomial order is far outside its
+#: validity long before, which the ``model_error`` check reports).
 DIVERGENCE_LENGTHS = 10.0
 
 

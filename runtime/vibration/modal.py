@@ -197,7 +197,8 @@ class ModalResult:
         return {
             "name": self.name,
             "model": {"Nx": p.Nx, "Ny": p.Ny, "J": p.J, "sigma": p.sigma, "delta": p.delta,
-                      "mu": p.mu, "order": p.order, "T_star": self.T_star},
+                      "mu": p.mu, "order": p.order, "T_star": self.T_star,
+                      **({"prestress": p.prestress} if p.prestress != "fibre" else {})},
             "sweep": {"gamma_min": float(self.gamma[0]), "gamma_max": float(self.gamma[-1]),
                       "n_gamma": int(self.gamma.size), "n_refined": int(self.refined.gamma.size),
                       "n_freq": self.n_freq, "track": self.track},
@@ -322,7 +323,8 @@ def modal(scene, *, refine: bool = True, detect: bool = True) -> ModalResult:
         from .pencil_ext import extended_problem
         problem = extended_problem(config, scene.modes.Nx, scene.modes.Ny, md.sigma, md.delta, md.mu, scene.effects)
     else:
-        problem = modal_problem(scene.modes.Nx, scene.modes.Ny, md.sigma, md.delta, md.mu)
+        problem = modal_problem(scene.modes.Nx, scene.modes.Ny, md.sigma, md.delta, md.mu,
+                                prestress=md.prestress)
     T_star = scene.plate.T_star if scene.plate is not None else None
     res = spin_analysis(problem, md.gamma, md.n_freq, md.track, Omega=md.Omega, T_star=T_star,
                       name=scene.name, scene=scene, refine=refine, detect=detect)

@@ -109,7 +109,8 @@ def _summary(result: ModalResult) -> dict:
             "sweep": {"gamma_min": float(result.gamma[0]), "gamma_max": float(result.gamma[-1]),
                       "n_gamma": int(result.gamma.size), "n_freq": result.n_freq, "track": result.track},
             "model": {"Nx": p.Nx, "Ny": p.Ny, "sigma": p.sigma, "delta": p.delta, "mu": p.mu,
-                      "order": p.order, "T_star": result.T_star},
+                      "order": p.order, "T_star": result.T_star,
+                      **({"prestress": p.prestress} if p.prestress != "fibre" else {})},
             "events": len(result.events), "notes": list(result.notes),
             "parameters": result.scene.to_dict() if result.scene is not None else None,
             "rotplate": provenance(kernel=None)}

@@ -225,6 +225,9 @@ class StandardPencil:
     without symmetry), ``indefinite`` (spins where A(gamma) was not positive
     definite and plain ``eigh`` was used)."""
 
+    #: the centrifugal prestress of the geometric stiffness ("fibre": the paper's field)
+    prestress = "fibre"
+
     def __init__(self, A0, A2, parity=None):
         self.A0 = np.array(A0, dtype=float)
         self.A2 = np.array(A2, dtype=float)
@@ -355,11 +358,17 @@ class ModalProblem(StandardPencil):
     #: the paper's arrangement: the spin axis along the plate's y axis
     setting_angle = 0.0
 
-    def __init__(self, Nx: int, Ny: int, sigma=1.0, delta=0.0, mu=0.3, order: str = ORDER):
+    def __init__(self, Nx: int, Ny: int, sigma=1.0, delta=0.0, mu=0.3, order: str = ORDER,
+                 prestress: str = "fibre"):
         self.Nx, self.Ny, self.J = int(Nx), int(Ny), int(Nx) * int(Ny)
         self.sigma, self.delta, self.mu, self.order = float(sigma), float(delta), float(mu), order
+        self.prestress = prestress
         s, dl, m = _as_fraction(sigma), _as_fraction(delta), _as_fraction(mu)
         data, mass, stiff = _linear_records(order)
+        if prestress == "plane_stress":          # the consistent field replaces the fibre-wise stiffening
+            stiff = [r for r in stiff if r["effect"] != "centrifugal_stiffening"]
+        elif prestress != "fibre":
+            raise ValueError(f"prestress must be 'fibre' or 'plane_stress', not {prestress!r}")
         values = _dimensionless_values(s, dl, m)
         terms = {"M": [], 0: [], 2: []}
         for dest, recs in (("M", mass), ("K", stiff)):
@@ -397,7 +406,13 @@ class ModalProblem(StandardPencil):
             return (out + out.T) / 2
 
         parity = np.array([1 if j % self.Ny % 2 == 0 else -1 for j in range(self.J)])
-        super().__init__(assemble(self.terms0), assemble(self.terms2), parity)
+        A2 = assemble(self.terms2)
+        if prestress == "plane_stress":          # T^T Cbar_cons T, in floats (the field is numerical)
+            from ..model.prestress import geometric_stiffness
+            T = np.kron(self.Tx, self.Ty)
+            Cc = T.T @ geometric_stiffness(self.Nx, self.Ny, self.sigma, self.delta, self.mu) @ T
+            A2 = A2 + (Cc + Cc.T) / 2
+        super().__init__(assemble(self.terms0), A2, parity)
 
     @property
     def T(self) -> np.ndarray:
@@ -419,8 +434,9 @@ class ModalProblem(StandardPencil):
         return out.reshape(Y.shape)
 
     def __repr__(self) -> str:
+        extra = f", prestress={self.prestress!r}" if self.prestress != "fibre" else ""
         return (f"ModalProblem(Nx={self.Nx}, Ny={self.Ny}, sigma={self.sigma}, delta={self.delta}, "
-                f"mu={self.mu})")
+                f"mu={self.mu}{extra})")
 
 
 def _lower_triangular_inverse(L: np.ndarray) -> np.ndarray:
@@ -526,14 +542,15 @@ def _fix_signs(Y: np.ndarray, copy: bool = True) -> np.ndarray:
 
 
 @lru_cache(maxsize=32)
-def _problem_cached(Nx, Ny, sigma, delta, mu, order):
-    return ModalProblem(Nx, Ny, sigma, delta, mu, order)
+def _problem_cached(Nx, Ny, sigma, delta, mu, order, prestress):
+    return ModalProblem(Nx, Ny, sigma, delta, mu, order, prestress)
 
 
 def modal_problem(Nx: int, Ny: int, sigma: float = 1.0, delta: float = 0.0, mu: float = 0.3,
-                  order: str = ORDER) -> ModalProblem:
-    """Cached :class:`ModalProblem` (building is exact-rational: ~0.1 s at 5 x 7, ~1 s at 12 x 12)."""
-    return _problem_cached(int(Nx), int(Ny), float(sigma), float(delta), float(mu), order)
+                  order: str = ORDER, prestress: str = "fibre") -> ModalProblem:
+    """Cached :class:`ModalProblem` (building is exact-rational: ~0.1 s at 5 x 7, ~1 s at 12 x 12;
+    the plane-stress prestress adds its membrane solution, ~2 s once per geometry)."""
+    return _problem_cached(int(Nx), int(Ny), float(sigma), float(delta), float(mu), order, prestress)
 
 
 # ---------------------------------------------------------------------------

@@ -116,7 +116,8 @@ class Ladder:
       ``sweep_modes`` (default: the scene's modes);
     * the *mode ladder*: every ``order`` x ``modes`` x ``mode_methods`` x ``mode_rtols``.
 
-    The reference is ``hoc`` at the largest mode count of ``modes`` with
+    The reference is the richest of ``orders`` (``exact`` when it is among
+    them, see :attr:`reference_order`) at the largest mode count of ``modes`` with
     ``ref_method`` at ``ref_rtol``.  With ``ref_method=None`` the cheaper of
     ``ref_methods`` is taken (a pilot run over the first ``pilot`` of the
     interval estimates each); with ``ref_budget`` [s] the reference is moved
@@ -185,6 +186,11 @@ class Ladder:
         return dataclasses.replace(self, sweep_modes=tuple(sweep), modes=tuple(modes))
 
     @property
+    def reference_order(self) -> str:
+        """The richest order of the ladder (zero < foac < hoc < exact): the reference's."""
+        return max(self.orders, key=ORDERS.index)
+
+    @property
     def reference_modes(self) -> tuple[int, int]:
         return max(self.modes + ((self.sweep_modes,) if self.sweep_modes else ()), key=lambda m: (m[0] * m[1], m))
 
@@ -201,9 +207,10 @@ class Ladder:
     def reference_configs(self) -> dict[str, Config]:
         nx, ny = self.reference_modes
         up = (nx + 1, ny) if ny == 1 else (nx + 1, ny + 1)
-        return {"reference": Config("hoc", nx, ny, self.ref_method, self.ref_rtol),
-                "ref-modes": Config("hoc", up[0], up[1], self.ref_method, self.ref_modes_rtol or self.ref_rtol),
-                "ref-tol": Config("hoc", nx, ny, self.ref_method, self.ref_rtol / 10)}
+        o = self.reference_order
+        return {"reference": Config(o, nx, ny, self.ref_method, self.ref_rtol),
+                "ref-modes": Config(o, up[0], up[1], self.ref_method, self.ref_modes_rtol or self.ref_rtol),
+                "ref-tol": Config(o, nx, ny, self.ref_method, self.ref_rtol / 10)}
 
     def model_ref_configs(self) -> list[Config]:
         nx, ny = self.sweep_modes
@@ -346,7 +353,8 @@ def timed_simulation(scene: Scene, guard: float | None = None) -> Timed:
 
 
 def _fill(run: Run, res, scene: Scene) -> None:
-    run.status = "ok" if res.status == "ok" else res.status
+    # a run outside its order's validity is a data point of the ladder: its error is measured here
+    run.status = "ok" if res.status in ("ok", "invalid") else res.status
     run.message = res.message
     run.t_stop = float(res.t_stop)
     if run.status == "ok" and res.tip is not None and res.tip.size:

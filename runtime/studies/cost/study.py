@@ -1,7 +1,7 @@
 """What accuracy costs in time: a measured fidelity ladder for one scene.
 
 ``cost(scene) -> CostReport`` runs a time-domain scene over a ladder of
-configurations - model order (``zero``, ``foac``, ``hoc``), assumed modes,
+configurations - model order (``zero``, ``foac``, ``hoc``, ``exact``), assumed modes,
 tolerance ``rtol`` and integrator - and compares every run with one
 *reference* run (the highest fidelity of the ladder) on the scene's own output
 grid ``np.linspace(0, t_end, n_out)``.  It reports, per configuration:
@@ -24,7 +24,8 @@ grid ``np.linspace(0, t_end, n_out)``.  It reports, per configuration:
   or ``skipped`` (its estimated time exceeded the per-run ``budget``; the
   estimate is kept).
 
-The reference (``hoc``, the largest mode count of the ladder, ``ref_method``
+The reference (the richest order of the ladder, ``exact`` by default, at the
+largest mode count of the ladder, ``ref_method``
 at ``ref_rtol``) is checked by one more step up in modes (``Nx+1 x Ny+1``)
 and one more step down in tolerance (``ref_rtol / 10``): their changes of the
 result are the reference's *uncertainty*, printed next to the smallest error
@@ -188,7 +189,7 @@ def cost(scene: Scene, tolerance: float | None = None, output: str = "peak", *, 
             for cfg in ch:
                 if (cfg.Nx, cfg.Ny) == m:
                     runs.append(Run(cfg, status="skipped", estimate=float("nan"),
-                                    message=f"above the reference modes: a hoc {m[0]}x{m[1]} reference was estimated "
+                                    message=f"above the reference modes: a {full.reference_order} {m[0]}x{m[1]} reference was estimated "
                                             f"at {_g(est)} s > ref_budget {full.ref_budget:g} s"))
     runs.sort(key=_run_key)
     machine["steal"] = _steal(ticks, _cpu_ticks())
@@ -244,6 +245,7 @@ def _choose_reference(scene: Scene, ladder: Ladder, say) -> tuple[Ladder, list[s
     if ladder.ref_method and not ladder.ref_budget:
         return ladder, [], []
     J = lambda m: m[0] * m[1]  # noqa: E731
+    order = ladder.reference_order
     sweep = tuple(ladder.sweep_modes)
     cands = sorted({tuple(m) for m in ladder.modes if J(m) >= J(sweep)} | {sweep}, key=lambda m: (J(m), m),
                    reverse=True)
@@ -252,11 +254,11 @@ def _choose_reference(scene: Scene, ladder: Ladder, say) -> tuple[Ladder, list[s
     notes, chosen, best, est_chosen = [], cands[-1], methods[0], float("nan")
     estimates = {}
     for m in cands:
-        ests = {meth: _estimate(scene, Config("hoc", m[0], m[1], meth, ladder.ref_rtol), ladder.pilot, guard)
+        ests = {meth: _estimate(scene, Config(order, m[0], m[1], meth, ladder.ref_rtol), ladder.pilot, guard)
                 for meth in methods}
         meth = min(ests, key=ests.get)
         estimates[m] = ests[meth]
-        notes.append(f"reference candidate hoc {m[0]}x{m[1]} rtol {ladder.ref_rtol:g}: estimated "
+        notes.append(f"reference candidate {order} {m[0]}x{m[1]} rtol {ladder.ref_rtol:g}: estimated "
                      + ", ".join(f"{k} {_g(v)} s" if math.isfinite(v) else
                                  f"{k} > {_g(guard / ladder.pilot) if guard else '?'} s (pilot stopped)"
                                  for k, v in ests.items()))
@@ -264,7 +266,7 @@ def _choose_reference(scene: Scene, ladder: Ladder, say) -> tuple[Ladder, list[s
         if not ladder.ref_budget or ests[meth] <= ladder.ref_budget or m == cands[-1]:
             chosen, best, est_chosen = m, meth, ests[meth]
             break
-    notes.append(f"reference: hoc {chosen[0]}x{chosen[1]} {best} rtol {ladder.ref_rtol:g} "
+    notes.append(f"reference: {order} {chosen[0]}x{chosen[1]} {best} rtol {ladder.ref_rtol:g} "
                  f"(estimated {_g(est_chosen)} s" + (f", budget {ladder.ref_budget:g} s)" if ladder.ref_budget else ")"))
     dropped = [(tuple(m), estimates.get(tuple(m), float("nan"))) for m in ladder.modes if J(m) > J(chosen)]
     keep = tuple(m for m in ladder.modes if J(m) <= J(chosen))
@@ -280,7 +282,7 @@ def _score(report: CostReport) -> None:
         raise RuntimeError(f"the reference run {ref.config.label} did not finish: {ref.status} {ref.message}")
     n = ref.tip.size
     model_refs = {(r.config.order, r.config.Nx, r.config.Ny): r for r in report.by_role("model-ref") if r.ok}
-    same_model = {("hoc",) + report.ladder.reference_modes: ref}
+    same_model = {(report.ladder.reference_order,) + report.ladder.reference_modes: ref}
     for r in report.runs:
         if r.role == "reference":
             r.peak_err = r.rms_err = 0.0

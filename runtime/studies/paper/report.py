@@ -491,24 +491,39 @@ def _fig3a(runs, fig, quick) -> Section:
 def _fig3b(runs, fig, quick) -> Section:
     from ...plots.time import tip_figure
     s = Section("fig3b", "Fig. 3(b): torque pulse tau0 = 60 N m, large deflection")
-    hoc, foac = runs["torque60_hoc"], runs["torque60_foac"]
+    hoc, foac, exact = runs["torque60_hoc"], runs["torque60_foac"], runs["torque60_exact"]
     T = hoc.scene.motion.T
+    integration = ("power_balance", "energy_drift", "momentum_drift")
+    sound = all(hoc.checks[c]["passed"] for c in integration)
     s.text.append(_quote(PV.CLAIMS["fig3b"]) + ".  " + _quote(PV.PEAKS["fig3b"].source) + ".")
-    s.text += _quick_note(runs, ["torque60_hoc", "torque60_foac"], quick)
+    s.text += _quick_note(runs, ["torque60_hoc", "torque60_foac", "torque60_exact"], quick)
     s.rows.append(_about(s.key, "peak, hoc", PV.PEAKS["fig3b"], hoc.peak_tip[0]))
     s.rows.append(Row(s.key, "hoc stays bounded", "converges (依然收敛)",
-                      f"{hoc.status}, reaches t = {hoc.t_stop:g} s, every check passed: "
-                      f"{all(c['passed'] for c in hoc.checks.values())}",
-                      criterion="reaches t_end with every check passed",
-                      agrees=hoc.status == "ok" and all(c["passed"] for c in hoc.checks.values()),
-                      source=PV.CLAIMS["fig3b"].where))
+                      f"{hoc.status}, reaches t = {hoc.t_stop:g} s, power balance and free-phase drifts "
+                      f"passed: {sound}",
+                      criterion="reaches t_end with the integration checks passed",
+                      agrees=hoc.status == "ok" and sound, source=PV.CLAIMS["fig3b"].where))
     s.rows.append(Row(s.key, "foac diverges", "soon diverges (很快发散)",
                       f"{foac.status} at t = {foac.t_stop:.4g} s: {foac.message}",
                       criterion=f"diverged before the end of the pulse (t < {T:g} s)",
                       agrees=foac.status == "diverged" and foac.t_stop < T, source=PV.CLAIMS["fig3b"].where,
                       value=foac.t_stop))
-    name = fig("fig3b", tip_figure([hoc, foac], difference=False, title="torque pulse, tau0 = 60 N m"))
-    s.figures.append((name, "Fig. 3(b) regenerated: hoc bounded, foac marked where it diverges"))
+    over = hoc.peak_tip[0] / exact.peak_tip[0] - 1
+    s.text.append(
+        f"What the paper's model misses here: the geometrically exact order (scene `torque60_exact`, the "
+        f"same plate, modes and tolerance) peaks at {exact.peak_tip[0]:.4g} m, so hoc's "
+        f"{hoc.peak_tip[0]:.4g} m is {over:.1%} too large.  At a tip deflection of 0.3 of the length the "
+        "second-order foreshortening of hoc is no longer enough: hoc keeps fourth-order terms that soften "
+        "and drops terms of the same order that stiffen (the nonlinear curvature, the next foreshortening "
+        "term).  The paper's 0.31 m is therefore about 10 % above a geometrically exact plate.  hoc's run "
+        f"says so itself: {hoc.checks['model_error']['message']}.")
+    s.rows.append(Row(s.key, "peak, exact order", "(not in the paper)", f"{exact.peak_tip[0]:.4g} m",
+                      criterion="hoc above it by the model error its run estimates (within the law's range)",
+                      agrees=exact.status == "ok" and hoc.checks["model_error"]["upper"] >= over > 0,
+                      source="docs/physics.md section 2.2", value=exact.peak_tip[0]))
+    name = fig("fig3b", tip_figure([hoc, foac, exact], difference=False, title="torque pulse, tau0 = 60 N m"))
+    s.figures.append((name, "Fig. 3(b) regenerated: hoc bounded, foac marked where it diverges, and the "
+                            "geometrically exact order"))
     return s
 
 

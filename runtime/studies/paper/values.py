@@ -176,7 +176,7 @@ SHAPE_SWAPS = (
 TIME_CASES = {
     "fig2": ("spinup_hoc", "spinup_foac", "spinup_zero"),
     "fig3a": ("torque5_hoc", "torque5_foac"),
-    "fig3b": ("torque60_hoc", "torque60_foac"),
+    "fig3b": ("torque60_hoc", "torque60_foac", "torque60_exact"),
     "fig4": ("torque60_hoc",),
     "fig5": ("fig5_plate", "fig5_beam"),
 }
