@@ -2,7 +2,7 @@
 measured number, with date, machine, load average, versions, command) and
 render ``docs/benchmarks.md`` from it.
 
-Usage: python benchmarks/run.py [NAME ...]     (names: kernels, simulate, modal, sweep)
+Usage: python benchmarks/run.py [NAME ...]     (names: kernels, simulate, modal, sweep, exact)
        python benchmarks/run.py --render       (docs/benchmarks.md from the results file)
        python benchmarks/run.py --no-pydy ...  (skip the PyDy baseline)
 
@@ -21,7 +21,8 @@ from common import ROOT, machine_info, versions
 
 import runtime  # noqa: F401  (pins BLAS threads)
 
-BENCHES = {"kernels": "bench_kernels", "simulate": "bench_simulate", "modal": "bench_modal", "sweep": "bench_sweep"}
+BENCHES = {"kernels": "bench_kernels", "simulate": "bench_simulate", "modal": "bench_modal", "sweep": "bench_sweep",
+           "exact": "bench_exact"}
 RESULTS = ROOT / "benchmarks" / "results.json"
 DOC = ROOT / "docs" / "benchmarks.md"
 
@@ -92,7 +93,8 @@ def main(argv) -> int:
     res["wall_s"] = time.perf_counter() - t_start
     if set(names) == set(BENCHES):
         from runtime.io.files import write_text
-        write_text(RESULTS, json.dumps(res, indent=1, default=float) + "\n")
+        from runtime.io.jsonfile import dumps
+        write_text(RESULTS, dumps(res))
         write_text(DOC, render(res))
         print(f"wrote {RESULTS} and {DOC}")
     return 0

@@ -44,9 +44,16 @@ class ExactGrid(tuple):
 
 
 def grid(nx: int, ny: int, structure: str) -> ExactGrid:
-    """The grid of a mode count: ``xn = 8`` nodes per element, ``xe = 2 + nx // 3``
-    elements along the span, ``ny + 2`` nodes across a plate (one for a beam)."""
-    return ExactGrid((2 + nx // 3, 8, 1 if structure.startswith("beam") else ny + 2))
+    """The grid of a mode count: one element of ``2 nx + 6`` Gauss nodes along the
+    span, ``ny + 2`` nodes across a plate (one for a beam).
+
+    The integrands are entire functions of the section angle, a polynomial of
+    degree ``nx + 1`` along the span, so one element converges spectrally: at a
+    tip deflection of half the length (a smooth, physical shape) ``2 nx + 6``
+    nodes give M and Q to 1e-11 .. 1e-13 of a 128-node grid for nx = 3 .. 10,
+    where composite grids of 8-node elements with as many or more nodes give
+    1e-8 at nx >= 8, and ``2 nx + 4`` nodes about 1e-10."""
+    return ExactGrid((1, 2 * nx + 6, 1 if structure.startswith("beam") else ny + 2))
 
 
 @lru_cache(maxsize=None)
