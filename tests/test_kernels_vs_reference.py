@@ -438,9 +438,9 @@ def kernel_model(Nx, Ny, order, motion, pset):
 
 
 KERNEL_CASES = [(b, o, mo, ps) for b in BASES for o in ORDERS for mo in MOTIONS for ps in PARAMSETS]
-# the paper's production basis (docs/physics.md section 4), derivation ~25 s for hoc
-SLOW_CASES = [pytest.param((3, 4), o, mo, "paper", marks=pytest.mark.slow)
-              for o in ORDERS for mo in MOTIONS]
+# the paper's production basis (docs/physics.md section 4), derivation ~25 s for hoc;
+# free hub only (the prescribed rows are the free q rows at every smaller basis above)
+SLOW_CASES = [pytest.param((3, 4), o, "free", "paper", marks=pytest.mark.slow) for o in ORDERS]
 kernel_params = pytest.mark.parametrize("basis,order,motion,pset", KERNEL_CASES + SLOW_CASES,
                                         ids=lambda v: _case_id(v))
 

@@ -176,10 +176,12 @@ def test_hoc_mass_block_is_not_constant():
 
 
 @pytest.mark.parametrize("body", ("plate", "beam"))
-@pytest.mark.parametrize("motion", ("free", "prescribed"))
-def test_extended_structures_schemes_agree(body, motion):
+def test_extended_structures_schemes_agree(body, motion="free"):
     """The extended structures (setting angle, tip body, damping: kernels at a
-    point, running integrals from the centre line) in both schemes."""
+    point, running integrals from the centre line) in both schemes.  Free hub
+    only: a prescribed variant's rows are the free variant's q rows
+    (tests/test_extensions_kernels.py), and each extra scheme pair is two more
+    compiles of the largest generated modules."""
     b = PLATE if body == "plate" else runtime.Beam(L=1.1, rhoA=2.5, EI=90.0)
     nx, ny = (3, 3) if body == "plate" else (4, 1)
     hub = runtime.Hub(R=0.3, J_oh=0.7, setting_angle=25.0)
