@@ -158,7 +158,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 from .scenes import cmd_cache, cmd_examples, cmd_explain, cmd_modes, cmd_run
-from .studies import cmd_compare, cmd_cost, cmd_paper, cmd_sweep
+from .studies import cmd_compare, cmd_cost, cmd_paper
+from .sweep import cmd_sweep
 
 
 COMMANDS = {"run": cmd_run, "explain": cmd_explain, "modes": cmd_modes, "cost": cmd_cost,

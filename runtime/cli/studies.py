@@ -1,4 +1,4 @@
-"""The study commands: ``rotplate cost``, ``sweep``, ``compare``, ``paper``.
+"""The study commands ``rotplate cost``, ``compare`` and ``paper`` (``sweep``: :mod:`.sweep`).
 
 Each turns its options into plain values, checks the output folder before
 any work, calls the study (:mod:`runtime.studies`), writes its report and
@@ -12,7 +12,7 @@ from pathlib import Path
 from ..io.outdir import output_problem, path_problem
 from ..plumbing.errors import UsageError
 from ..plumbing.signals import StopFlag, exit_status, signal_name, stop_requests
-from .common import ready_cache, scene_of, scene_path, output_folder
+from .common import ready_cache, scene_of, output_folder
 
 
 def _log(text: str) -> None:
@@ -58,49 +58,6 @@ def cmd_cost(args) -> int:
     if report.stop_signal is not None:
         print(f"stopped by {signal_name(report.stop_signal)}: the ladder is incomplete", file=sys.stderr)
         return exit_status(report.stop_signal)
-    return 0
-
-
-# ---------------------------------------------------------------------------
-# sweep
-
-
-def cmd_sweep(args) -> int:
-    """``rotplate sweep SWEEP.toml [--out DIR] [--scheduler ADDRESS | --workers N] [--set ...]``."""
-    from ..io.provenance import command_line
-    from ..scene.scene import parse_assignments
-    from ..scene.sweep import load_sweep
-    from ..studies.sweep import sweep
-
-    path = scene_path(args, "`sweep`", positional="sweep")
-    ready_cache()
-    sw = load_sweep(path, changes=parse_assignments(args.changes), max_points=args.max_points)
-    out = Path(args.out) if args.out else sw.out_dir
-    problem = output_problem(out, marker=("points.csv", "scene.toml"))
-    if problem:
-        raise UsageError(f"{'--out ' + args.out if args.out else sw.source + ': output.dir = ' + str(out)} {problem}")
-    client = None
-    if args.scheduler:
-        from distributed import Client
-        try:
-            client = Client(args.scheduler, timeout="10s")
-        except (OSError, TimeoutError) as e:
-            raise UsageError(f"--scheduler {args.scheduler}: cannot connect ({' '.join(str(e).split())})") from None
-    flag = StopFlag()
-    try:
-        res = sweep(sw, client, out=out, workers=args.workers, progress=not args.quiet, stop=flag,
-                    log=_log, command=command_line())
-    finally:
-        if client is not None:
-            client.close()
-    counts = {}
-    for r in res.rows:
-        counts[r["status"]] = counts.get(r["status"], 0) + 1
-    print(f"{sw.name}: {res.status}; {len(res.rows)} points (" + ", ".join(f"{n} {s}" for s, n in counts.items())
-          + f"), {res.computed} computed now")
-    print(f"  wrote {out / 'points.csv'} and {res.computed} point folders under {out / 'points'}")
-    if res.stop_signal:
-        return exit_status(res.stop_signal)
     return 0
 
 
