@@ -94,3 +94,28 @@ def test_import_runtime_is_fast_and_changes_nothing():
 def test_unknown_attribute_is_an_attribute_error():
     with pytest.raises(AttributeError, match="no attribute 'simulat'"):
         runtime.simulat
+
+
+def test_the_api_reference_lists_every_public_name_once():
+    """docs/api/index.rst (``make docs``) documents exactly ``runtime.__all__``."""
+    text = (ROOT / "docs" / "api" / "index.rst").read_text()
+    listed = re.findall(r"^\.\. auto(?:function|class):: runtime\.(\w+)$", text, flags=re.M)
+    assert sorted(listed) == sorted(PUBLIC) and len(listed) == len(set(listed))
+    for name in listed:
+        kind = "class" if name in CLASSES else "function"
+        assert f".. auto{kind}:: runtime.{name}" in text, name
+
+
+def test_a_result_prints_a_short_useful_summary():
+    """repr(Result) states the status, the model, the peak and every check; the
+    notebook form is the same, escaped (a message may hold any text)."""
+    scene = runtime.load_scene(example="torque5_hoc").replace(
+        {"time.t_end": 0.05, "time.n_out": 11, "modes.Nx": 2, "modes.Ny": 2})
+    res = runtime.simulate(scene)
+    text = repr(res)
+    assert text.startswith("<Result torque5_hoc: ok") and "hoc, 2x2 modes" in text
+    assert f"peak tip deflection {res.peak_tip[0]:.5g} m" in text
+    assert all(f"{name}: " in text for name in res.checks) and len(text.splitlines()) == 3 + len(res.checks)
+    res.message = "a <b>tag</b>"
+    html = res._repr_html_()
+    assert "a &lt;b&gt;tag&lt;/b&gt;" in html and "<table>" in html and "<b>tag" not in html

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from docs_snippets import argv, command_lines, is_concrete, is_long, python_blocks
 
 ROOT = Path(__file__).resolve().parents[1]
 PY = sys.executable
@@ -168,3 +169,50 @@ def test_shipped_scenes_load_from_the_package_resources():
         load = load_sweep if path.stem.startswith("sweep_") else runtime.load_scene
         assert load(path).name == path.stem
     assert scenes_dir() == ROOT / "scenes"                     # a checkout uses its own folders
+
+
+# ---------------------------------------------------------------------------
+# the docs' code blocks, as a reader runs them (tests/docs_snippets.py)
+
+
+@pytest.mark.parametrize("block", python_blocks(), ids=lambda b: b.id)
+def test_docs_python_block_runs_as_shown(block, installed, tmp_path):
+    """Every Python block of README.md and docs/*.md runs, as printed, from the
+    installed wheel in a fresh folder (a block the docs mark as skipped says why)."""
+    if block.skip:
+        pytest.skip(f"{block.id}: {block.skip}")
+    (tmp_path / "snippet.py").write_text(block.text + "\n")
+    p = _in_venv(installed, "python", "snippet.py", cwd=tmp_path)
+    assert p.returncode == 0, f"{block.id}:\n{block.text}\n---\n{p.stderr[-3000:]}"
+
+
+def _subcommand_options() -> dict[str, set[str]]:
+    from runtime.cli.main import _parser
+    sub = next(a for a in _parser()._actions if a.__class__.__name__ == "_SubParsersAction")
+    return {name: set(p._option_string_actions) for name, p in sub.choices.items()}
+
+
+def test_docs_command_lines_exist_and_the_quick_ones_run(installed, tmp_path):
+    """Every ``rotplate`` line of the docs' sh blocks names a real command and real
+    options; the concrete ones parse, and those that take seconds run from the
+    installed wheel in a fresh folder."""
+    from runtime.cli.main import _parser
+    options = _subcommand_options()
+    ran = 0
+    for block, cmd in command_lines():
+        words = argv(cmd)
+        sub = words[0] if words and not words[0].startswith("-") else None
+        if sub is not None:
+            assert sub in options, f"{block.id}: no command {sub!r} in {cmd!r}"
+            used = {w.split("=")[0] for w in re.findall(r"--[\w-]+(?:=\S+)?", cmd)}
+            assert used <= options[sub], f"{block.id}: {cmd!r} uses unknown options {used - options[sub]}"
+        if not is_concrete(cmd):
+            continue
+        if sub is not None:
+            _parser().parse_args(words)                          # raises SystemExit on a bad line
+        if is_long(cmd):
+            continue
+        p = _in_venv(installed, "rotplate", *words, cwd=tmp_path)
+        assert p.returncode == 0, f"{block.id}: {cmd}\n{p.stderr[-2000:]}"
+        ran += 1
+    assert ran >= 3

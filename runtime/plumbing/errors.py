@@ -68,15 +68,21 @@ def format_value(value, depth: int = 0) -> str:
 class SceneError(ValueError):
     """An invalid scene.
 
-    Attributes:
-        field:   dotted path of the offending entry (``"plate.mu"``,
-                 ``"motion.t[3]"``), or ``None`` when the error concerns the
-                 file as a whole (missing, unreadable, malformed TOML).
-        message: what is wrong and what is accepted; the text that follows
-                 ``field = value`` in ``str(err)``.
-        source:  the scene file path, or ``"<dict>"`` for in-memory scenes.
-        value:   the offending value, or ``NO_VALUE``.
-        line, column: position of a TOML syntax error (1-based), else ``None``.
+    Parameters
+    ----------
+    message : str
+        What is wrong and what is accepted; the text that follows
+        ``field = value`` in ``str(err)``.
+    field : str or None
+        Dotted path of the offending entry (``"plate.mu"``, ``"motion.t[3]"``),
+        or ``None`` when the error concerns the file as a whole (missing,
+        unreadable, malformed TOML).
+    source : str
+        The scene file path, or ``"<dict>"`` for in-memory scenes.
+    value : object
+        The offending value, or ``NO_VALUE``.
+    line, column : int or None
+        Position of a TOML syntax error (1-based), else ``None``.
     """
 
     def __init__(self, message: str, field: str | None = None, source: str = "<dict>",

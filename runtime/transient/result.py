@@ -181,7 +181,42 @@ class Result:
             "rotplate": self.provenance,
         }
 
+    # -- display ------------------------------------------------------------
+    def _lines(self) -> list[str]:
+        sc = self.scene
+        peak, t_peak = self.peak_tip
+        n = int(self.t.size)
+        span = f"t = 0 .. {self.t_stop:.4g} s of {sc.time.t_end:g} s ({n} samples)" if n else "no samples"
+        lines = [f"{sc.name}: {self.status}" + (f" - {self.message}" if self.message else ""),
+                 f"{sc.order}, {sc.modes.Nx}x{sc.modes.Ny} modes, {sc.integrator.method} rtol "
+                 f"{sc.integrator.rtol:g}; {span}",
+                 f"peak tip deflection {peak:.5g} m at t = {t_peak:.4g} s"]
+        lines += [f"{name}: {_check_text(c)}" for name, c in self.checks.items()]
+        return lines
+
+    def __repr__(self) -> str:
+        """The run in a few lines: status, model, peak and every check."""
+        first, *rest = self._lines()
+        return "<Result " + first + ("\n  " + "\n  ".join(rest) if rest else "") + ">"
+
+    def _repr_html_(self) -> str:
+        """The same summary as a small table, for notebooks."""
+        from html import escape
+        first, model, peak, *checks = self._lines()
+        rows = "".join(f"<tr><td>{escape(a)}</td><td>{escape(b)}</td></tr>"
+                       for a, _, b in (c.partition(": ") for c in checks))
+        return (f"<div><b>{escape(first)}</b><br>{escape(model)}<br>{escape(peak)}"
+                f"<table>{rows}</table></div>")
+
     def timing(self) -> dict:
         """What differs between runs of the same scene (the ``timing.json``)."""
         from ..io.provenance import timing
         return timing(self.wall_time, self.started, self.cpu_time)
+
+
+def _check_text(check: dict) -> str:
+    """``value (bound b): passed`` or the check's own message when it failed."""
+    if not check["passed"]:
+        return check["message"]
+    value = check.get("value")
+    return "passed" if value is None else f"{value:.3g} (bound {check['bound']:.3g}), passed"
