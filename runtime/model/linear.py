@@ -48,9 +48,14 @@ class LinearModel:
 
     def eigenvalues(self, Omega: float) -> np.ndarray:
         """``nu^2`` (J,) ascending, of ``K(Omega) theta = nu^2 M theta`` [rad^2/s^2];
-        negative where the spin has made the model unstable (no damping)."""
-        import scipy.linalg as sl
-        return sl.eigh(self.stiffness(Omega), self.M, eigvals_only=True)
+        negative where the spin has made the model unstable (no damping).
+
+        Reduced with the Cholesky factor of ``M`` (``L^-1 K L^-T``, as LAPACK's
+        ``sygv`` does) in NumPy alone: a run that only needs its highest
+        frequency does not import SciPy's linear algebra."""
+        L = np.linalg.cholesky(self.M)
+        A = np.linalg.solve(L, np.linalg.solve(L, self.stiffness(Omega)).T)
+        return np.linalg.eigvalsh(0.5 * (A + A.T))
 
     def frequencies(self, Omega: float) -> np.ndarray:
         """Undamped natural frequencies ``nu`` (J,) [rad/s] at a constant spin,

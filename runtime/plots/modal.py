@@ -6,6 +6,8 @@ not touched; house style and file formats of :mod:`runtime.plots.figures`).
 ``plot_nodal_panels``   nodal lines of one mode across a list of spins (Figs. 7-9)
 ``plot_nodal_overlay``  the same nodal lines overlaid in one panel (Fig. 10)
 ``default_nodal_plan``  which modes and spins to draw for a result
+``plot_campbell``       Campbell diagram: the tracked curves named by family, engine-order
+                        lines and their crossings (:class:`runtime.vibration.campbell.CampbellData`)
 ``write_plots``         all of the above as files (``[output] format`` and ``dpi``)
 """
 from __future__ import annotations
@@ -20,7 +22,7 @@ from matplotlib.lines import Line2D
 from .figures import new_figure
 
 __all__ = ["plot_loci", "plot_nodal_panels", "plot_nodal_overlay", "default_nodal_plan",
-           "write_plots"]
+           "plot_campbell", "write_plots"]
 
 _KIND_STYLE = {"mild": dict(marker="o", mfc="none", mec="tab:blue", ms=8, mew=1.4),
                "abrupt": dict(marker="o", mfc="tab:red", mec="tab:red", ms=5),
@@ -224,9 +226,61 @@ def default_nodal_plan(result, max_panels: int = 8) -> dict[int, list[float]]:
     return out
 
 
+#: Line style of a curve by its dominant width shape s (1 bending, 2 twist, 3 width bending, more).
+_WIDTH_STYLE = {1: "-", 2: "--", 3: "-."}
+#: Colours of the curves: the default cycle without its grey (the engine-order lines are grey).
+_CURVE_COLORS = ("C0", "C1", "C2", "C3", "C4", "C5", "C6", "C8", "C9")
+
+
+def plot_campbell(data, title: str | None = None) -> Figure:
+    """Campbell diagram (page width): each MAC-tracked curve in its own colour,
+    solid where its shape is a chordwise bending, dashed a twist, dash-dot a width
+    bending, dotted a higher width mode (so a curve that changes family through a
+    mild veering changes style there); the engine-order lines nP (grey, labelled
+    where they leave the frame) and their crossings with the curves (open
+    circles); the legend below names each curve by its family.  ``data``:
+    :class:`runtime.vibration.campbell.CampbellData`; ``title`` replaces its title."""
+    from .figures import PAGE, style
+    with style():
+        fig = _figure(PAGE, 4.6)
+        ax = fig.add_subplot(1, 1, 1)
+        for n, s, f in data.lines:
+            ax.plot(s, f, color="0.6", lw=0.6, zorder=1)
+            right = s[-1] >= data.speed[-1]           # leaves through the right edge, else the top
+            ax.annotate(f"{n}P", (s[-1], f[-1]), xytext=(2, 0) if right else (-2, -2), textcoords="offset points",
+                        fontsize=6, color="0.35", ha="left" if right else "right", va="center" if right else "top")
+        handles = []
+        for i, c in enumerate(data.curves):
+            color = _CURVE_COLORS[i % len(_CURVE_COLORS)]
+            for lo, hi in _runs(c.width):
+                ax.plot(data.speed[lo:hi], c.frequency[lo:hi], color=color, lw=1.2, zorder=2,
+                        ls=_WIDTH_STYLE.get(int(c.width[lo]), ":"))
+            handles.append(Line2D([], [], color=color, lw=1.2, ls=_WIDTH_STYLE.get(int(c.width[0]), ":"),
+                                  label=c.label.replace(" -> ", " \u2192 ")))
+        if data.crossings:
+            ax.plot([x.speed for x in data.crossings], [x.frequency for x in data.crossings], ls="none",
+                    marker="o", mfc="none", mec="k", ms=3.5, mew=0.8, zorder=3)
+            handles.append(Line2D([], [], ls="none", marker="o", mfc="none", mec="k", ms=3.5, mew=0.8,
+                                  label=f"crossing with an engine order nP ({len(data.crossings)})"))
+        ax.set(xlim=(data.speed[0], data.speed[-1]), ylim=(0.0, data.frequency_top),
+               xlabel=data.speed_label, ylabel=data.frequency_label)
+        ax.set_title(title or data.title, fontsize=7)
+        fig.legend(handles=handles, loc="outside lower center", ncols=2, fontsize=6.5,
+                   title="MAC-tracked curve: family at the first speed \u2192 at the last", title_fontsize=6.5)
+    return fig
+
+
+def _runs(values: np.ndarray) -> list[tuple[int, int]]:
+    """``[(lo, hi), ...]``: slices of equal ``values``, each overlapping the next by
+    one point so that the drawn pieces join."""
+    cuts = [0, *(np.flatnonzero(values[1:] != values[:-1]) + 1).tolist(), values.size]
+    return [(lo, min(hi + 1, values.size)) for lo, hi in zip(cuts, cuts[1:])]
+
+
 def write_plots(result, out_dir, nodal: dict | None = None, writer=None, fmt: str | None = None,
-                dpi: int | None = None) -> dict:
-    """Write loci, loci_tracked and the nodal-line figures; returns {name: path}.
+                dpi: int | None = None, campbell=None) -> dict:
+    """Write loci, loci_tracked and the nodal-line figures, and ``campbell`` (a
+    :class:`runtime.vibration.campbell.CampbellData`) when given; returns {name: path}.
     ``writer(path, bytes)`` writes a file (default: ``runtime.io.files.write_bytes``);
     ``fmt``/``dpi`` default to the scene's [output] (png, 300 dpi without a scene)."""
     from .figures import DEFAULT_DPI, DEFAULT_FORMAT, figure_bytes
@@ -245,6 +299,8 @@ def write_plots(result, out_dir, nodal: dict | None = None, writer=None, fmt: st
 
     save("loci", plot_loci(result))
     save("loci_tracked", plot_loci(result, tracked=True))
+    if campbell is not None:
+        save("campbell", plot_campbell(campbell))
     plan = default_nodal_plan(result) if nodal is None else {int(k): list(v) for k, v in nodal.items()}
     mild_modes = {m for e in result.events if e.kind == "mild" for m in e.modes}
     for mode, gammas in plan.items():

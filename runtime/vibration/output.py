@@ -1,20 +1,22 @@
-"""Result files of a modal sweep: loci as CSV, events as JSON, plots (``runtime.plots.modal``)."""
+"""Result files of a modal sweep: loci as CSV, events as JSON, the Campbell diagram's
+crossings and curves as CSV, plots (``runtime.plots.modal``)."""
 from __future__ import annotations
 
 import csv
 import io
 from pathlib import Path
 
+import numpy as np
+
 from .._version import __version__
+from .campbell import CampbellData, campbell
 from .modal import ModalResult
 from ..transient.output import write_files
 from ..io.provenance import provenance
 from ..io.jsonfile import dumps
 from ..plumbing.signals import StopFlag, stop_requests
 
-__all__ = ["loci_csv", "write_modal_outputs", "modal_files"]
-
-
+__all__ = ["loci_csv", "crossings_csv", "campbell_curves_csv", "write_modal_outputs", "modal_files"]
 
 
 def loci_csv(result: ModalResult, tracked: bool) -> bytes:
@@ -44,12 +46,40 @@ def loci_csv(result: ModalResult, tracked: bool) -> bytes:
     if damped is not None:                  # structural damping: quadratic eigenproblem
         header += [f"zeta_{i + 1}" for i in range(n)] + [f"omega_d_{i + 1}" for i in range(n)]
         cols += [damped.zeta[:, i] for i in range(n)] + [damped.omega_d[:, i] for i in range(n)]
+    return _table(header, ([float(x) for x in row] for row in zip(*cols)))
+
+
+def _table(header: list[str], rows) -> bytes:
+    """CSV of rows whose floats are written with 15 significant digits."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(header)
-    for row in zip(*cols):
-        w.writerow([f"{float(x):.15g}" for x in row])
+    for row in rows:
+        w.writerow([f"{x:.15g}" if isinstance(x, float) else x for x in row])
     return buf.getvalue().encode()
+
+
+def crossings_csv(data: CampbellData) -> bytes:
+    """Crossings of the tracked curves with the engine-order lines, by speed: columns
+    ``rpm, frequency_Hz, mode, family, order`` (a dimensional diagram)."""
+    return _table(["rpm", "frequency_Hz", "mode", "family", "order"],
+                  ([float(c.speed), float(c.frequency), c.mode, c.family, c.order] for c in data.crossings))
+
+
+def campbell_curves_csv(data: CampbellData) -> bytes:
+    """The tracked curves at the scene's spins, one row per spin and curve: columns
+    ``rpm, mode, family, frequency_Hz`` (the family of the curve's shape at that speed)."""
+    rows = np.flatnonzero(data.on_grid)
+    return _table(["rpm", "mode", "family", "frequency_Hz"],
+                  ([float(data.speed[i]), c.mode, c.families[i], float(c.frequency[i])]
+                   for i in rows for c in data.curves))
+
+
+def _campbell_of(result: ModalResult) -> CampbellData | None:
+    """The Campbell diagram of a dimensional sweep over two or more spins, else None."""
+    if result.Omega is None or result.T_star is None or result.gamma.size < 2 or result.gamma[-1] <= 0:
+        return None
+    return campbell(result)
 
 
 def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = None,
@@ -65,6 +95,9 @@ def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = No
     * ``loci.<fmt>``    the first n frequencies versus gamma, events marked (Fig. 6 style;
                         a dimensional scene in Hz against rpm)
     * ``loci_tracked.<fmt>``  MAC-tracked loci coloured by parity
+    * a dimensional sweep over two or more spins (``runtime.vibration.campbell``):
+      ``campbell_crossings.csv`` (rpm, frequency_Hz, mode, family, order) and
+      ``campbell_curves.csv`` (rpm, mode, family, frequency_Hz) (csv), ``campbell.<fmt>``
     * ``nodal_mode<k>.<fmt>`` nodal-line panels of sorted mode k across spins (Figs. 7-9)
     * ``nodal_overlay_mode<k>.<fmt>`` the same lines overlaid (Fig. 10)
 
@@ -94,12 +127,17 @@ def modal_files(result: ModalResult, *, plots: bool | None = None, csv: bool | N
             header=f"scene of a rotplate {__version__} modal sweep; `rotplate modes scene.toml` reproduces it").encode()
     files["summary.json"] = dumps(_summary(result)).encode()
     files["events.json"] = dumps(result.summary(), indent=2).encode()
+    diagram = _campbell_of(result) if csv or plots else None
     if csv:
         for tracked, fname in ((False, "loci_sorted.csv"), (True, "loci_tracked.csv")):
             files[fname] = loci_csv(result, tracked)
+        if diagram is not None:
+            files["campbell_crossings.csv"] = crossings_csv(diagram)
+            files["campbell_curves.csv"] = campbell_curves_csv(diagram)
     if plots and (stop is None or stop.count == seen):
         from ..plots import modal as MP
-        MP.write_plots(result, Path("."), nodal=nodal, writer=lambda path, data: files.__setitem__(path.name, data))
+        MP.write_plots(result, Path("."), nodal=nodal, campbell=diagram,
+                       writer=lambda path, data: files.__setitem__(path.name, data))
     return files
 
 
