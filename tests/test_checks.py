@@ -237,8 +237,8 @@ def test_progress_counts_every_run_once(capsys):
                  ref_budget=None, budget=30.0)
     lines = []
     rep = C.cost(sc, ladder=lad, repeats=1, jobs=1, scaling=False, log=lines.append)
-    head = lines[0]
     import re
+    head = next(s for s in lines if re.search(r"\d+ configurations and \d+ reference runs", s))
     n_cfg, n_ref = map(int, re.search(r"(\d+) configurations and (\d+) reference runs", head).groups())
     counts = [tuple(map(int, m.groups())) for m in (re.search(r"\[(\d+)/(\d+)\]", s) for s in lines) if m]
     total = n_cfg + n_ref

@@ -82,10 +82,12 @@ def test_diverged_run_is_a_result(tmp_path):
 def test_explain_lists_only_the_effects_the_scene_uses():
     p = _cli("explain", "scenes/spinup_foac.toml")
     assert p.returncode == 0
-    assert "prescribed motion" in p.stdout and "no hub equation" in p.stdout
+    assert "spinup: the hub speed Omega(t) is prescribed, no hub equation" in p.stdout
     assert "centrifugal_stiffening" in p.stdout
     assert "not generated, compiled or evaluated: foreshortening_coriolis" in p.stdout
     assert "HX_HX" not in p.stdout
+    torque = _cli("explain", "scenes/torque60_hoc.toml").stdout
+    assert "torque_pulse: a torque drives the hub, its equation is integrated" in torque and "free" not in torque
 
 
 @pytest.mark.parametrize("method", ["dop853", "scipy-dop853"])

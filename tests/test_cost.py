@@ -12,6 +12,9 @@ import dataclasses
 import importlib
 import json
 import math
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -217,3 +220,41 @@ def test_cli_cost_writes_and_prints(report, tmp_path, monkeypatch, capsys):
     assert seen == {"scene": "torque60_hoc", "tolerance": TOL, "output": "peak", "quick": True}
     assert "advice: tolerance 0.05" in out and "diverged" in out
     assert (tmp_path / "c" / "cost.csv").exists() and (tmp_path / "c" / "cost.json").exists()
+
+
+#: A ladder whose pilot guards (3 x budget, 3 x ref_budget x pilot: 1.5 s) are shorter than a
+#: kernel compile but far longer than any of its runs: a compile inside a pilot would skip a
+#: configuration or move the reference down the mode ladder.
+COMPILE_PROBE = '''
+import json, sys
+import runtime
+from runtime.studies.cost.ladder import Ladder
+sc = runtime.load_scene("scenes/beam_kane_hoc.toml", changes={"time.t_end": 1.0, "time.n_out": 51})
+ladder = Ladder(orders=("foac", "exact"), methods=("dop853",), rtols=(1e-5,), sweep_modes=(3, 1),
+                modes=((2, 1), (3, 1), (4, 1)), mode_methods=("dop853",), mode_rtols=(1e-6,),
+                ref_methods=("dop853",), ref_rtol=1e-8, ref_budget=10.0, budget=0.5, pilot=0.05)
+rep = runtime.cost(sc, ladder=ladder, repeats=1, jobs=2, scaling=False, verify=False)
+json.dump({"reference": rep.reference.config.label, "kernels": rep.kernels.as_dict(),
+           "runs": sorted([r.role, r.config.label, r.status] for r in rep.runs),
+           "notes": [n.split(":")[0] for n in rep.notes]}, sys.stdout)
+'''
+
+
+def test_the_ladder_is_the_same_on_an_empty_and_a_warm_kernel_cache(tmp_path):
+    """Every kernel is compiled before the first pilot: on an empty cache the compile
+    is reported on its own and the ladder (configurations, skips, reference) is the
+    one a warm cache gives."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT), ROTPLATE_CACHE=str(tmp_path / "cache"))
+
+    def ladder():
+        p = subprocess.run([sys.executable, "-c", COMPILE_PROBE], cwd=ROOT, env=env, capture_output=True, text=True)
+        assert p.returncode == 0, p.stderr
+        return json.loads(p.stdout)
+
+    empty, warm = ladder(), ladder()
+    assert empty["kernels"]["compiled"] == empty["kernels"]["kernels"] >= 2
+    assert warm["kernels"]["compiled"] == 0 and warm["kernels"]["kernels"] == empty["kernels"]["kernels"]
+    assert empty["kernels"]["seconds"] > warm["kernels"]["seconds"]
+    assert empty["reference"] == warm["reference"] == "exact 4x1 dop853 rtol=1e-08"
+    assert empty["runs"] == warm["runs"] and all(status == "ok" for _, _, status in empty["runs"])
+    assert empty["notes"] == warm["notes"]

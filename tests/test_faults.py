@@ -535,3 +535,35 @@ def test_strict_json_in_modal_and_cost_results(tmp_path):
     assert p.returncode == 0, p.stderr
     for name in ("summary.json", "events.json"):
         _strict(tmp_path / "m" / name)
+
+
+def test_cache_clear_leaves_live_builds_alone(tmp_path):
+    """A build in progress elsewhere (a held kernel lock, a build folder of a live process)
+    keeps its files through ``rotplate cache clear``; everything else of rotplate's goes,
+    and a user's own file in the folder stays."""
+    cache = tmp_path / "kc"
+    cache.mkdir()
+    for key in ("_rotplate_busy", "_rotplate_idle"):
+        (cache / f"{key}.so").write_bytes(b"\0" * 1000)
+        (cache / f"{key}.stamp").write_text("x")
+    (cache / "notes.txt").write_text("mine")
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import sys, time; from runtime.io.locks import locked\n"
+         f"with locked({str(cache / '_rotplate_busy.lock')!r}, 5):\n"
+         "    print('held', flush=True); time.sleep(60)"],
+        cwd=ROOT, env=_env(), stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        (cache / f".build-{holder.pid}-abc").mkdir()          # a live process's build folder
+        (cache / ".build-999999999-abc").mkdir()                # a dead one's
+        p = _cli("cache", "clear", ROTPLATE_CACHE=cache)
+        assert p.returncode == 0 and "Traceback" not in p.stderr, p.stderr
+        assert "kept 4 entries that a running build is using" in p.stdout, p.stdout
+        left = sorted(x.name for x in cache.iterdir())
+        assert left == [f".build-{holder.pid}-abc", "_rotplate_busy.lock", "_rotplate_busy.so",
+                        "_rotplate_busy.stamp", "notes.txt"], left
+    finally:
+        holder.kill()
+        holder.wait()
+    p = _cli("cache", "clear", ROTPLATE_CACHE=cache)         # the build has ended: now it goes too
+    assert p.returncode == 0 and sorted(x.name for x in cache.iterdir()) == ["notes.txt"], p.stdout

@@ -171,6 +171,19 @@ def test_shipped_scenes_load_from_the_package_resources():
     assert scenes_dir() == ROOT / "scenes"                     # a checkout uses its own folders
 
 
+def test_api_reference_builds_without_warnings(tmp_path):
+    """``make docs``: the API reference (docs/api, Sphinx + numpydoc) builds with
+    warnings as errors: every public method's parameters documented (numpydoc
+    PR01, PR02), no broken reStructuredText in a docstring."""
+    pytest.importorskip("sphinx")
+    pytest.importorskip("numpydoc")
+    p = subprocess.run([PY, "-m", "sphinx", "-b", "html", "-W", "--keep-going", "-E", "-q",
+                        str(ROOT / "docs" / "api"), str(tmp_path / "html")],
+                       cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-5000:]
+    assert p.stderr == "", p.stderr[-5000:]
+
+
 # ---------------------------------------------------------------------------
 # the docs' code blocks, as a reader runs them (tests/docs_snippets.py)
 

@@ -219,3 +219,42 @@ def test_loci_of_a_dimensional_scene_in_hz_against_rpm_and_complete_legend(tmp_p
     fig6 = modal(load_scene(ROOT / "scenes" / "fig6_veering.toml"))
     labels = [t.get_text() for t in plot_loci(fig6).axes[0].get_legend().get_texts()]
     assert "mild veering" in labels and any("crossing" in t for t in labels)
+
+
+def test_fig2_marks_a_divergence_at_its_time_not_where_it_leaves_the_axes():
+    """The zero-order spin-up of Fig. 2 leaves the axes near t = 2 s and diverges at
+    t = 3.34 s: the 'x' stands on the edge of the axes at 3.34 s, with its label."""
+    from runtime.transient.simulate import simulate
+    from runtime.plots.time import tip_figure
+    zero = simulate(load_scene(ROOT / "scenes" / "spinup_zero.toml", changes={"time.t_end": 3.5, "time.n_out": 351}))
+    assert zero.status == "diverged" and zero.t_stop == pytest.approx(3.34, abs=0.01)
+    ylim = (-0.005, 0.07)                                  # the paper's axes: hoc's and foac's peaks
+    ax = tip_figure([zero], ylim=ylim).axes[0]
+    (cross,) = [line for line in ax.lines if line.get_marker() == "x"]
+    assert cross.get_xdata()[0] == pytest.approx(zero.t_stop) and cross.get_ydata()[0] == ylim[1]
+    leaves = float(zero.t[np.argmax(zero.tip > ylim[1])])
+    assert leaves < zero.t_stop - 1.0
+    (label,) = [a for a in ax.texts if a.get_text().startswith("diverged")]
+    assert label.xy == (pytest.approx(zero.t_stop), ylim[1])
+    assert f"t = {zero.t_stop:.3g} s" in label.get_text() and f"off scale from t = {leaves:.3g} s" in label.get_text()
+
+
+def test_free_phase_figure_shows_the_envelope_a_zoom_and_the_drift():
+    """Half a second of free rotation after the 60 N m pulse: the envelope has one step
+    per two periods of U, the zoom its first three periods sample by sample."""
+    from runtime.transient.simulate import simulate
+    from runtime.plots.time import ENVELOPE_PERIODS, ZOOM_PERIODS, free_phase_figure
+    r = simulate(load_scene(ROOT / "scenes" / "torque60_hoc.toml",
+                            changes={"time.t_end": 2.5, "time.n_out": 834, "model.check_modes": False}))
+    envelope, zoom, drift = free_phase_figure(r, r.free_from).axes
+    free = r.t >= r.free_from
+    period = 0.057                                         # U's oscillation (twice the plate's frequency)
+    steps = [p for p in envelope.patches if p.get_label().startswith("U: mean")]
+    (u_mean,) = steps
+    values, edges, _ = u_mean.get_data()
+    assert edges[0] == r.t[free][0] and edges[-1] == r.t[-1]
+    assert np.diff(edges)[:-1] == pytest.approx(ENVELOPE_PERIODS * period, rel=0.1)
+    assert values == pytest.approx(0.5 * r.E[free][0], rel=0.1)        # U holds half the energy on average
+    t_zoom = zoom.lines[0].get_xdata()
+    assert t_zoom[0] == r.t[free][0] and t_zoom[-1] - t_zoom[0] == pytest.approx(ZOOM_PERIODS * period, rel=0.1)
+    assert drift.get_xlim() == envelope.get_xlim() and "drift" in drift.get_ylabel()

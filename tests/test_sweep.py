@@ -71,7 +71,7 @@ def client():
     import dask
     from distributed import Client, LocalCluster
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
-        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+        cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address="127.0.0.1:0",
                                silence_logs=40)
         c = Client(cluster)
     yield c
@@ -99,6 +99,133 @@ def test_points_are_the_grid_of_the_axes_validated(tmp_path):
     r = load_sweep(_sweep_file(tmp_path, '[[sweep.axis]]\nfield = "hub.J_oh"\nrange = {start = 0.01, stop = 1.0, '
                                'num = 3, log = true}\n'), changes=TINY_BASE)
     np.testing.assert_allclose(r.axes[0].values, [0.01, 0.1, 1.0], rtol=1e-15)
+
+
+SEVEN_AXES = "".join(f'[[sweep.axis]]\nfield = "{f}"\nrange = {{start = {a}, stop = {b}, num = 10}}\n'
+                     for f, a, b in [("motion.tau0", 1.0, 10.0), ("hub.J_oh", 0.0, 0.9), ("hub.R", 0.0, 0.09),
+                                     ("plate.rho", 2000.0, 2900.0), ("plate.E", 6e10, 7e10),
+                                     ("plate.h", 0.002, 0.003), ("motion.T", 1.0, 1.9)])
+ONE_AXIS = '[[sweep.axis]]\nfield = "motion.tau0"\nvalues = [{}]\n'
+
+
+def test_the_point_count_is_known_before_any_value_and_points_are_built_when_asked_for(tmp_path):
+    huge = ('[[sweep.axis]]\nfield = "motion.tau0"\nrange = {start = 1.0, stop = 2.0, num = 1000000}\n'
+            '[[sweep.axis]]\nfield = "hub.J_oh"\nrange = {start = 0.0, stop = 1.0, num = 1000000}\n')
+    t0 = time.perf_counter()
+    with pytest.raises(runtime.SceneError, match="makes 1000000000000 points, more than the limit of 1000:"):
+        load_sweep(_sweep_file(tmp_path, huge))
+    with pytest.raises(runtime.SceneError, match="more than the limit of 10000000: 10000000 is the most"):
+        load_sweep(_sweep_file(tmp_path, huge), max_points=10 ** 7)
+    assert time.perf_counter() - t0 < 0.5
+    t0 = time.perf_counter()
+    sw = load_sweep(_sweep_file(tmp_path, SEVEN_AXES, extra="max_points = 10000000"), changes=TINY_BASE)
+    assert time.perf_counter() - t0 < 1.0 and len(sw.points) == 10 ** 7 and sw.shape == (10,) * 7
+    last = sw.points[-1]
+    assert last.index == 10 ** 7 - 1 and last.changes == {a.field: a.values[-1] for a in sw.axes}
+    assert last.scene.plate.rho == 2900.0 and last.scene.motion.T == 1.9
+    assert [sw.points.changes(1234567)[a.field] for a in sw.axes] == [a.values[k] for a, k in
+                                                                      zip(sw.axes, range(1, 8))]
+    with pytest.raises(runtime.SceneError, match="max_points = 20000000 is out of range"):
+        load_sweep(_sweep_file(tmp_path, AXES), max_points=2 * 10 ** 7)
+
+
+def _rss_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return 0.0
+
+
+def test_a_sweep_of_ten_million_points_runs_in_memory_bounded_by_what_is_in_flight(tmp_path, client):
+    from runtime.plumbing.signals import StopFlag
+    sw = load_sweep(_sweep_file(tmp_path, SEVEN_AXES, extra="max_points = 10000000"),
+                    changes={**TINY_BASE, "time.t_end": 0.02})
+    out, flag = tmp_path / "out", StopFlag()
+
+    def stopper():                 # a stop signal once a few points are saved
+        deadline = time.time() + 60
+        while time.time() < deadline and len(list((out / "points").glob("[0-9a-f]*"))) < 3:
+            time.sleep(0.02)
+        flag.set(signal.SIGINT)
+
+    rss = _rss_mb()
+    t = threading.Thread(target=stopper, daemon=True)
+    t0 = time.perf_counter()
+    t.start()
+    res = runtime.sweep(sw, client, out=out, stop=flag)
+    t.join(5)
+    assert time.perf_counter() - t0 < 30 and _rss_mb() - rss < 300
+    assert res.status == "interrupted" and res.stop_signal == signal.SIGINT and res.computed >= 3
+    table = pd.read_csv(out / "points.csv")
+    assert len(table) == res.listed < 1000 and table["point"].tolist() == list(range(len(table)))
+    assert set(table["status"]) <= {"ok", "pending"} and (table["status"] == "ok").sum() == res.computed
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["points"] == 10 ** 7 and summary["status"] == "interrupted"
+
+
+def test_a_rerun_with_other_output_settings_recomputes_and_the_saved_scene_resumes_its_folder(tmp_path, client):
+    path = _sweep_file(tmp_path, ONE_AXIS.format("3.0, 6.0"))
+    tiny = {**TINY_BASE, "time.t_end": 0.05}
+    out = tmp_path / "out"
+    first = runtime.sweep(load_sweep(path, changes=tiny), client, out=out)
+    assert first.computed == 2 and not list(out.glob("points/*/trajectory.csv"))
+    csv_on = load_sweep(path, changes={**tiny, "output.point_csv": True})
+    again = runtime.sweep(csv_on, client, out=out)
+    assert again.status == "complete" and again.computed == 2 and again.done_before == 0
+    folders = [d for d in (out / "points").iterdir() if not d.name.startswith(".")]
+    assert sorted(d.name for d in folders) == sorted(p.id for p in csv_on.points)      # the old ones removed
+    for d in folders:
+        assert (d / "trajectory.csv").exists() and load_scene(d / "scene.toml").output.csv is True
+    run = folders[0]                                   # a point's folder is a `rotplate run` result
+    assert {"trajectory.npz", "timing.json", "summary.json"} <= {f.name for f in run.iterdir()}
+    refused = _cli("sweep", str(path), "--out", str(run))
+    assert refused.returncode == 2 and refused.stderr.count("\n") == 1, refused.stderr
+    assert f"--out {run} holds a result that is not a sweep's" in refused.stderr
+    saved = load_sweep(out / "scene.toml")
+    assert saved.point_csv is True and saved.out_dir == out.resolve()
+    assert runtime.sweep(saved, client).computed == 0                                   # what matches is reused
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    p = _cli("sweep", str(out / "scene.toml"), "--quiet", cwd=elsewhere)            # resumes out/, no cluster
+    assert p.returncode == 0 and "0 computed now, 2 done before" in p.stdout, p.stderr
+    assert "starting a local Dask cluster" not in p.stderr and list(elsewhere.iterdir()) == []
+
+
+def test_the_scheduler_killed_mid_sweep_ends_in_one_line_and_a_rerun_resumes(tmp_path, client):
+    address_file = tmp_path / "address"
+    code = ("import os, sys, time\nfrom distributed import LocalCluster\n"
+            "c = LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address='127.0.0.1:0', host='127.0.0.1', "
+            "silence_logs=50)\nopen(sys.argv[1] + '.tmp', 'w').write(c.scheduler_address)\n"
+            "os.replace(sys.argv[1] + '.tmp', sys.argv[1])\ntime.sleep(600)\n")
+    sched = subprocess.Popen([sys.executable, "-c", code, str(address_file)], start_new_session=True,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    out = tmp_path / "out"
+    try:
+        deadline = time.time() + 60
+        while not address_file.exists() and time.time() < deadline:
+            time.sleep(0.05)
+        path = _sweep_file(tmp_path, ONE_AXIS.format("1.0, 2.0, 3.0, 4.0, 5.0, 6.0"))
+        proc = subprocess.Popen([sys.executable, "-m", "runtime", "sweep", str(path), "--out", str(out), "--quiet",
+                                 "--scheduler", address_file.read_text(), "--set", "modes.Nx=2", "--set", "modes.Ny=2",
+                                 "--set", "time.t_end=20.0"], cwd=ROOT, env=dict(os.environ, PYTHONPATH=str(ROOT)),
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        while not list(out.glob("points/[0-9a-f]*/summary.json")) and time.time() < deadline:
+            time.sleep(0.02)
+    finally:
+        os.killpg(sched.pid, signal.SIGKILL)
+        sched.wait(30)
+    t0 = time.time()
+    _, err = proc.communicate(timeout=60)
+    assert time.time() - t0 < 15 and proc.returncode == 69 and "Traceback" not in err, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 2 and lines[1].startswith("error: lost the connection to the Dask scheduler at tcp://")
+    assert "run the sweep again to resume" in lines[1]
+    saved = len(list(out.glob("points/[0-9a-f]*")))
+    table = pd.read_csv(out / "points.csv")
+    assert 1 <= saved < 6 and (table["status"] == "ok").sum() == saved
+    assert json.loads((out / "summary.json").read_text())["status"] == "incomplete"
+    res = runtime.sweep(load_sweep(out / "scene.toml"), client)          # resumes where it was written
+    assert res.status == "complete" and res.done_before == saved and res.computed == 6 - saved
 
 
 @pytest.mark.parametrize("axes,extra,needle", [
@@ -219,7 +346,7 @@ def test_resume_after_the_driver_is_killed(tmp_path):
     assert 2 <= len(saved) < 6
     p = _cli("sweep", str(path), *sets, "--out", str(out), "--workers", "2", "--quiet")
     assert p.returncode == 0, p.stderr
-    assert f"{len(saved)} done before, {6 - len(saved)} to compute" in p.stderr
+    assert f"{6 - len(saved)} computed now, {len(saved)} done before" in p.stdout
     resumed = pd.read_csv(out / "points.csv")
     full = tmp_path / "full"
     assert _cli("sweep", str(path), *sets, "--out", str(full), "--workers", "2", "--quiet").returncode == 0

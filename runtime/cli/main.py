@@ -116,17 +116,24 @@ def _parser() -> argparse.ArgumentParser:
     cost.add_argument("--repeats", type=_positive_int, default=3,
                       help="timed runs per configuration; the median is reported (default 3)")
     sw = sub.add_parser("sweep", help="a parameter study: a base scene over axes of its fields, on Dask")
-    sw.add_argument("sweep", nargs="?", help="sweep scene file (TOML, kind = \"sweep\")")
+    sw.add_argument("sweep", nargs="?", help="sweep scene file (TOML, kind = \"sweep\"), e.g. an earlier sweep's "
+                                             "DIR/scene.toml to resume it")
     sw.add_argument("--example", metavar="NAME", help="a shipped sweep by name (see `rotplate examples`)")
-    sw.add_argument("--out", help="output directory (default: the sweep's output.dir); rerunning resumes it")
+    sw.add_argument("--out", help="output directory: new, empty or an earlier sweep's (default: the sweep's "
+                                  "output.dir); rerunning resumes it")
     where = sw.add_mutually_exclusive_group()
     where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (workers started with `dask worker`)")
+                       help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (workers started with "
+                            "`dask worker`); waits at most Dask's connect timeout (distributed.comm.timeouts.connect)")
     where.add_argument("--workers", type=_positive_int, metavar="N",
-                       help="start a local Dask cluster of N worker processes (default: one per usable core)")
+                       help="start a local Dask cluster of N worker processes (default and at most: the usable cores)")
+    sw.add_argument("--dashboard", metavar="HOST:PORT",
+                    help="where the local cluster's Dask dashboard listens (default 127.0.0.1:0: this machine only, "
+                         "a free port; shown when bokeh is installed)")
     sw.add_argument("--set", dest="changes", action="append", default=[], metavar="SECTION.KEY=VALUE",
                     help="change a value of the sweep (sweep.*, output.*) or of its base scene (any other section)")
-    sw.add_argument("--max-points", type=_positive_int, metavar="N", help="allow up to N points (default: sweep.max_points)")
+    sw.add_argument("--max-points", type=_positive_int, metavar="N",
+                    help="allow up to N points, at most 10000000 (default: sweep.max_points)")
     sw.add_argument("--quiet", action="store_true", help="no progress bar")
     cmp = sub.add_parser("compare", help="run time scenes and overlay their tip deflections (model orders, "
                                          "plate and beam, parameter sets)")

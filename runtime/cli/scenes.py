@@ -12,12 +12,13 @@ from .common import output_folder, ready_cache, say_interrupted, scene_of
 def cmd_run(args) -> int:
     from ..transient.output import write_result
     from ..io.provenance import command_line
-    from ..transient.simulate import model_for, simulate
+    from ..transient.simulate import check_run_size, model_for, simulate
 
     if args.check_modes:
         args.changes = list(args.changes) + ["model.check_modes=true"]
     scene = scene_of(args, "time", "`run`")
     out = output_folder(args, scene)
+    check_run_size(scene, files=True)           # before anything is compiled or written
     ready_cache()
     model = model_for(scene)                    # compiling: a signal here just stops
     flag = StopFlag()
@@ -91,8 +92,10 @@ def cmd_explain(args) -> int:
     motion = "prescribed" if scene.motion.prescribed else "free"
     meta = variant_metadata(structure, scene.effects)
     v = Variant(structure, scene.effects, motion)
-    print(f"{scene.name}: kernel variant {v.prefix} ({motion} motion"
-          + ("; no hub equation: Omega(t) is prescribed" if motion == "prescribed" else "; hub equation integrated") + ")")
+    hub = {"speed": f"{scene.motion.type}: the hub speed Omega(t) is prescribed, no hub equation",
+           "torque": f"{scene.motion.type}: a torque drives the hub, its equation is integrated",
+           "free": f"{scene.motion.type}: no torque on the hub, its equation is integrated"}[scene.motion.drive]
+    print(f"{scene.name}: kernel variant {v.prefix} ({hub})")
     print("effects evaluated:")
     for e in scene.effects:
         info = data["effects"][e]
@@ -111,11 +114,12 @@ def cmd_explain(args) -> int:
 
 
 def cmd_modes(args) -> int:
-    from ..vibration.modal import modal
+    from ..vibration.modal import check_sweep_size, modal
     from ..vibration.output import write_modal_outputs
 
     scene = scene_of(args, "modal", "`modes`")
     out = output_folder(args, scene)
+    check_sweep_size(scene, files=True)         # before anything is compiled or written
     ready_cache()
     res = modal(scene)
     flag = StopFlag()
@@ -173,6 +177,8 @@ def cmd_cache(args) -> int:
     if args.action == "info":
         print(cache_info().text())
         return 0
-    n, size = clear_cache()
-    print(f"removed {n} cache entries ({size / 1e6:.1f} MB) from {cache_info().path}")
+    done = clear_cache()
+    kept = (f"; kept {done.kept} entries that a running build is using (clear again when it is done)"
+            if done.kept else "")
+    print(f"removed {done.removed} cache entries ({done.bytes / 1e6:.1f} MB) from {cache_info().path}{kept}")
     return 0

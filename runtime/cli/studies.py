@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ..io.outdir import output_problem, path_problem
 from ..plumbing.errors import UsageError
-from ..plumbing.signals import StopFlag, exit_status, signal_name, stop_requests
+from ..plumbing.signals import Interrupted, StopFlag, exit_status, signal_name, stop_requests
 from .common import ready_cache, scene_of, output_folder
 
 
@@ -27,17 +27,34 @@ def cmd_cost(args) -> int:
     """``rotplate cost SCENE [--out DIR] [--tolerance TOL] [--output peak|rms] [--quick]
     [--jobs N] [--repeats N]``: the ladder's files (:meth:`CostReport.write`) as one
     set, the table and the advice."""
-    from ..studies.cost.ladder import OUTPUTS
     from ..studies.cost.study import cost
 
     scene = scene_of(args, "time", "`cost`")
     out = output_folder(args, scene, default=Path(f"{scene.output.dir}_cost"))
     ready_cache()
-    report = cost(scene, tolerance=args.tolerance, output=args.output, quick=args.quick, repeats=args.repeats,
-                  jobs=args.jobs, log=_log)
-    files = report.write(out)
+    flag = StopFlag()
+    with stop_requests(flag):      # from here on a stop signal only sets the flag: it is handled once
+        try:
+            report = cost(scene, tolerance=args.tolerance, output=args.output, quick=args.quick,
+                          repeats=args.repeats, jobs=args.jobs, log=_log, stop=flag)
+        except Interrupted as err:
+            return _stopped("cost", err)
+        files = report.write(out)              # a stop signal meanwhile: the set is completed first
+        _print_cost(report, files, out)
+    signum = report.stop_signal or flag.signum
+    if signum is None:
+        return 0
+    print(f"rotplate cost: stopped by {signal_name(signum)}: "
+          + ("the ladder is incomplete; " if report.stop_signal is not None else "")
+          + f"the runs that finished are in {out}", file=sys.stderr)
+    return exit_status(signum)
+
+
+def _print_cost(report, files: list, out: Path) -> None:
+    """The ladder's table, the compile time, the advice and the scaling exponents."""
+    from ..studies.cost.ladder import OUTPUTS
     m = report.machine
-    print(f"{scene.name}: cost ladder ({len(report.ladder_runs)} configurations, {report.elapsed:.0f} s) on "
+    print(f"{report.scene.name}: cost ladder ({len(report.ladder_runs)} configurations, {report.elapsed:.0f} s) on "
           f"{m['cpu']}, {m['cores']} cores; wall = median integration time of up to {report.repeats} runs; "
           f"median CPU share {report.cpu_share:.2f}")
     if report.timing_warning:
@@ -55,10 +72,12 @@ def cmd_cost(args) -> int:
         ex = report.scaling.exponents
         print("rhs time ~ J^p: " + ", ".join(f"{o} p = {e['rhs_time']:.2f}" for o, e in ex.items()))
     print(f"wrote {len(files)} files to {out}")
-    if report.stop_signal is not None:
-        print(f"stopped by {signal_name(report.stop_signal)}: the ladder is incomplete", file=sys.stderr)
-        return exit_status(report.stop_signal)
-    return 0
+
+
+def _stopped(command: str, err: Interrupted) -> int:
+    """One line on a study stopped before it had anything to write; ``128 + N``."""
+    print(f"rotplate {command}: {err}", file=sys.stderr)
+    return exit_status(err.signum)
 
 
 # ---------------------------------------------------------------------------
@@ -142,17 +161,26 @@ def cmd_paper(args) -> int:
         if why:
             raise UsageError(f"--docs {args.docs}: {why}")
     ready_cache()
-    report = paper_report(quick=args.quick, jobs=args.jobs, fmt=args.format, dpi=args.dpi,
-                          log=_log, command=command_line())
-    files = report.write(out)
-    if args.docs:
-        md = Path(args.docs)
-        report.write_docs(md, md.parent / "figures" / "paper")
-        print(f"wrote {md} and its figures in {md.parent / 'figures' / 'paper'}")
-    judged = [r for r in report.rows if r.agrees is not None]
-    print(f"paper: {sum(bool(r.agrees) for r in judged)} of {len(judged)} comparisons agree "
-          f"({report.made['wall_time_s']:.1f} s)")
-    for r in report.disagreements:
-        print(f"  does not agree: {r.section} {r.item}: paper {r.paper}, rotplate {r.rotplate}")
-    print(f"wrote {len(files)} files to {out} (report.md)")
-    return 0
+    flag = StopFlag()
+    with stop_requests(flag):      # from here on a stop signal only sets the flag: it is handled once
+        try:
+            report = paper_report(quick=args.quick, jobs=args.jobs, fmt=args.format, dpi=args.dpi,
+                                  log=_log, command=command_line(), stop=flag)
+        except Interrupted as err:
+            return _stopped("paper", err)
+        files = report.write(out)              # a stop signal meanwhile: the sets are completed first
+        if args.docs:
+            md = Path(args.docs)
+            report.write_docs(md, md.parent / "figures" / "paper")
+            print(f"wrote {md} and its figures in {md.parent / 'figures' / 'paper'}")
+        judged = [r for r in report.rows if r.agrees is not None]
+        print(f"paper: {sum(bool(r.agrees) for r in judged)} of {len(judged)} comparisons agree "
+              f"({report.made['wall_time_s']:.1f} s)")
+        for r in report.disagreements:
+            print(f"  does not agree: {r.section} {r.item}: paper {r.paper}, rotplate {r.rotplate}")
+        print(f"wrote {len(files)} files to {out} (report.md)")
+    if not flag:
+        return 0
+    print(f"rotplate paper: stopped by {flag.name} while writing the report (it was completed first)",
+          file=sys.stderr)
+    return exit_status(flag.signum)

@@ -24,17 +24,28 @@ The extension rules a part follows (:mod:`runtime.model.parts`): it names the
 families it turns on, the values of its parameter symbols, and their
 dimensionless values for the free-vibration pencil; the configuration lists
 its parts in :attr:`Configuration.parts` and needs nothing else of them.
+
+The assumed modes of every analysis are bounded here too (:data:`MAX_MODES`,
+:func:`check_modes`), with the messages of a scene's ``[modes]`` section.
 """
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass, field
 
 from derive.effects import EFFECTS, FAMILIES, OWN_STRUCTURE, effects_of_order
 
+from ..plumbing.errors import SceneError
 from .equations import equations, spin_polynomial
-from .parts import Damping, Hub, Tip, unit_plate
+from .parts import Beam, Damping, Hub, Plate, Tip, unit_plate
 
-__all__ = ["Configuration", "Resolution", "vanishing", "extension_defaults", "EXTENSION_PARTS", "PRESTRESSES"]
+__all__ = ["Configuration", "Resolution", "vanishing", "extension_defaults", "check_modes", "EXTENSION_PARTS",
+           "PRESTRESSES", "MAX_MODES"]
+
+#: Largest Nx and Ny of every analysis (the scene files' [modes] limit).  The quartic
+#: foreshortening arrays (G^X, G^Y) have J^4 entries (J = Nx Ny); at 12 x 12 that is
+#: already 4.3e8, and the Chebyshev basis times xi^2 gets ill-conditioned beyond degree ~14.
+MAX_MODES = 12
 
 #: The extension parts a configuration may carry besides its hub (field name -> class).
 EXTENSION_PARTS = {"tip": Tip, "damping": Damping}
@@ -83,6 +94,17 @@ class Configuration:
     tip: Tip | None = None
     damping: Damping | None = None
 
+    def __post_init__(self):
+        if not isinstance(self.body, (Plate, Beam)):
+            raise TypeError(f"Configuration body must be a runtime.Plate or runtime.Beam, got {type(self.body).__name__}")
+        if not isinstance(self.hub, Hub):
+            raise TypeError(f"Configuration hub must be a runtime.Hub, got {type(self.hub).__name__}")
+        for name, part in EXTENSION_PARTS.items():
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, part):
+                raise TypeError(f"Configuration {name} must be a runtime.{part.__name__} or None, "
+                                f"got {type(value).__name__}")
+
     @property
     def parts(self) -> tuple:
         """The parts that may ask for an extension: the hub, then the present extension parts."""
@@ -104,7 +126,24 @@ class Configuration:
         is asked for; ``extended`` forces the choice (the extended structure can
         always stand for the paper's, not the other way round).  The ``exact``
         order has structures of its own (``plate_exact``, ``beam_exact``), which
-        have no extensions yet."""
+        have no extensions yet.
+
+        Parameters
+        ----------
+        extended : bool, optional
+            Force the extended structure (True) or the paper's (False, a
+            ValueError when a family is asked for); default: extended exactly
+            when a family is asked for.
+        order : str, optional
+            Model order (``derive.effects.ORDERS``); only an order with
+            structures of its own (``exact``) changes the answer.
+
+        Returns
+        -------
+        str
+            ``plate``, ``beam``, ``plate_ext``, ``beam_ext``, ``plate_exact`` or
+            ``beam_exact``.
+        """
         if order in OWN_STRUCTURE:
             if extended or self.is_extended:
                 raise ValueError(f"the {order} order has no {', '.join(self.families) or 'extended'} terms yet: "
@@ -117,7 +156,24 @@ class Configuration:
         return f"{self.body.structure}_ext" if extended else self.body.structure
 
     def values(self, extended: bool | None = None, order: str | None = None) -> dict:
-        """Values of every parameter symbol of the structure (SI)."""
+        """Values of every parameter symbol of the structure (SI).
+
+        Parameters
+        ----------
+        extended : bool, optional
+            Force the choice of structure, as in :meth:`structure`.
+        order : str, optional
+            Model order, as in :meth:`structure`.
+
+        Returns
+        -------
+        dict
+            Symbol -> value: the body's (``a``, ``b``, ``h``, ``rho``, ``D``, ``mu``
+            of a plate; ``a``, ``rhoA``, ``EI`` of a beam), the hub's ``R`` [m] and
+            ``J_oh`` [kg m^2] and, for an extended structure, every extension
+            parameter (``cb``, ``sb`` [-], ``m_t`` [kg], ``I_t`` [kg m^2], ``c_K``
+            [s], ``c_M`` [1/s]).
+        """
         values = dict(self.body.kernel_parameters(), R=self.hub.R, J_oh=self.hub.J_oh)
         if self.structure(extended, order).endswith("_ext"):
             values.update(extension_defaults())
@@ -137,7 +193,25 @@ class Configuration:
     def resolve(self, order: str, effects=None, extended: bool | None = None) -> Resolution:
         """Effects of the configuration: ``effects`` (an explicit list), or those of
         ``order`` and the families asked for; restricted to the structure's effects;
-        minus the vanishing ones (extended structures only: the paper's keep theirs)."""
+        minus the vanishing ones (extended structures only: the paper's keep theirs).
+
+        Parameters
+        ----------
+        order : {"zero", "foac", "hoc", "exact"}
+            Model order (``derive.effects.ORDERS``); it also picks the structure
+            (:meth:`structure`).
+        effects : sequence of str, optional
+            An explicit effect set (``derive.effects.EFFECTS`` names) instead of
+            the order's.
+        extended : bool, optional
+            Force the choice of structure, as in :meth:`structure`.
+
+        Returns
+        -------
+        Resolution
+            The structure, the effects evaluated, those dropped as vanishing,
+            the families and the parameter values (SI).
+        """
         fam = self.families
         structure = self.structure(extended, order)
         present = set(equations(structure)["effects"])
@@ -158,9 +232,54 @@ class Configuration:
     @classmethod
     def dimensionless(cls, sigma: float, mu: float, delta: float = 0.0, hub: Hub | None = None,
                       tip=None, damping=None) -> "Configuration":
-        """The configuration of a dimensionless plate (a = 1, b = 1/sigma, rho h = D = 1)."""
+        """The configuration of a dimensionless plate (a = 1, b = 1/sigma, rho h = D = 1).
+
+        Parameters
+        ----------
+        sigma : float
+            Aspect ratio ``a / b`` [-] (> 0).
+        mu : float
+            Poisson ratio [-] in (-1, 0.5).
+        delta : float
+            Hub radius ratio ``R / a`` [-] (>= 0); used when ``hub`` is not given.
+        hub : Hub, optional
+            The hub instead of ``Hub(R=delta)`` (its ``R`` in units of ``a``, its
+            setting angle [deg]).
+        tip : Tip, optional
+            Rigid body at the free edge's midpoint.
+        damping : Damping, optional
+            Rayleigh (structural) damping.
+
+        Returns
+        -------
+        Configuration
+            The unit plate (:func:`runtime.model.parts.unit_plate`, ``T* = 1``) on its hub.
+        """
         hub = hub if hub is not None else Hub(R=delta)
         return cls(unit_plate(sigma, mu), hub, tip, damping)
+
+
+def check_modes(body, Nx, Ny, source: str) -> tuple[int, int]:
+    """``(Nx, Ny)`` if a scene's [modes] section could hold them for ``body``, else
+    the SceneError (naming ``modes.Nx`` or ``modes.Ny``, from ``source``) a scene
+    file with them gets: integers in 1..MAX_MODES, ``Ny = 1`` for a beam."""
+    nx = _mode_count(Nx, "Nx", "x", source)
+    ny = _mode_count(Ny, "Ny", "y", source)
+    if isinstance(body, Beam) and ny != 1:
+        raise SceneError("is not allowed with a [beam]: a beam has one mode family along its length (Ny = 1); "
+                         "remove modes.Ny or set it to 1", "modes.Ny", source, Ny)
+    return nx, ny
+
+
+def _mode_count(value, key: str, axis: str, source: str) -> int:
+    need = f"number of modes along {axis} {key} must be an integer in 1..{MAX_MODES}"
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        fix = f"; write {int(value)}, not {value!r}" if isinstance(value, float) and value.is_integer() else ""
+        raise SceneError(f"has the wrong type: expected an integer, got a {type(value).__name__} ({need}{fix})",
+                         f"modes.{key}", source, value)
+    if not 1 <= value <= MAX_MODES:
+        raise SceneError(f"is out of range: {need}", f"modes.{key}", source, value)
+    return int(value)
 
 
 def extension_defaults() -> dict:

@@ -43,7 +43,18 @@ class LinearModel:
     F2: np.ndarray | None = None
 
     def stiffness(self, Omega: float) -> np.ndarray:
-        """``K(Omega) = K0 + Omega^2 K2`` (J x J) at a constant spin [rad/s]."""
+        """``K(Omega) = K0 + Omega^2 K2`` (J x J) at a constant spin [rad/s].
+
+        Parameters
+        ----------
+        Omega : float
+            Hub spin [rad/s].
+
+        Returns
+        -------
+        ndarray, shape (J, J)
+            The stiffness [N/m], symmetric (``J = Nx Ny``).
+        """
         return self.K0 + Omega**2 * self.K2
 
     def eigenvalues(self, Omega: float) -> np.ndarray:
@@ -52,14 +63,36 @@ class LinearModel:
 
         Reduced with the Cholesky factor of ``M`` (``L^-1 K L^-T``, as LAPACK's
         ``sygv`` does) in NumPy alone: a run that only needs its highest
-        frequency does not import SciPy's linear algebra."""
+        frequency does not import SciPy's linear algebra.
+
+        Parameters
+        ----------
+        Omega : float
+            Hub spin [rad/s].
+
+        Returns
+        -------
+        ndarray, shape (J,)
+            ``nu^2`` [rad^2/s^2], ascending.
+        """
         L = np.linalg.cholesky(self.M)
         A = np.linalg.solve(L, np.linalg.solve(L, self.stiffness(Omega)).T)
         return np.linalg.eigvalsh(0.5 * (A + A.T))
 
     def frequencies(self, Omega: float) -> np.ndarray:
         """Undamped natural frequencies ``nu`` (J,) [rad/s] at a constant spin,
-        ascending; ``-sqrt(-nu^2)`` where ``nu^2 < 0`` (divergence)."""
+        ascending; ``-sqrt(-nu^2)`` where ``nu^2 < 0`` (divergence).
+
+        Parameters
+        ----------
+        Omega : float
+            Hub spin [rad/s].
+
+        Returns
+        -------
+        ndarray, shape (J,)
+            ``nu`` [rad/s], ascending.
+        """
         ev = self.eigenvalues(Omega)
         return np.sign(ev) * np.sqrt(np.abs(ev))
 

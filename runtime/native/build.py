@@ -19,7 +19,10 @@ once.  Builds take an exclusive file lock (a holder that keeps it longer than
 ``ROTPLATE_LOCK_TIMEOUT`` seconds, default 600, is reported instead of waited
 for), compile in a private temporary directory and move the result into place
 atomically, so concurrent processes are safe; build folders left by a killed
-process are removed by the next build.
+process are removed by the next build.  A module links copies of the runtime
+objects taken into its build folder under their lock, so that clearing the
+cache meanwhile (``rotplate cache clear``, which leaves locked entries and
+live build folders alone: :mod:`runtime.native.cache`) cannot take them away.
 """
 from __future__ import annotations
 
@@ -40,11 +43,11 @@ from pathlib import Path
 
 import cffi
 
-from .cache import MODULE_PREFIX, cache_dir
+from .cache import BUILD_PREFIX, MODULE_PREFIX, build_folder_prefix, cache_dir, owner_alive
 from ..plumbing import environment
 from ..plumbing.errors import KernelBuildError
 from ..io.provenance import cpu_model as _cpu_model
-from ..io.locks import FileLockTimeout, lock_timeout, locked, process_alive
+from ..io.locks import FileLockTimeout, lock_timeout, locked
 from ..model.equations import equations
 from ..plumbing.resources import csrc_dir, generated_dir
 
@@ -176,25 +179,38 @@ def _core_sources() -> dict[str, str]:
     return {f"{n}{ext}": (csrc_dir() / f"{n}{ext}").read_text() for n in CORE for ext in (".h", ".c")}
 
 
-def core_objects() -> list[str]:
+def core_objects(into: Path | None = None) -> list[str]:
     """Paths of the compiled runtime C (one object file per ``CORE`` source),
     built into the cache on first use under the same lock, stamp and atomic
     move as the modules; keyed like them by source texts, flags, compiler
-    and CPU."""
+    and CPU.  With ``into`` (a private build folder): copies of them made there
+    under their lock, which a cache clear cannot remove before the link."""
     files = _core_sources()
     name = f"{MODULE_PREFIX}core_{_digest(' '.join(_compiler_command()), '', [], files)}"
     root = cache_dir()
     folder, stamp = root / name, root / f"{name}.json"
     objects = [folder / f"{n}.o" for n in CORE]
-    if not _objects_valid(objects, stamp):
-        try:
-            with locked(root / f"{name}.lock", lock_timeout(BUILD_LOCK_TIMEOUT)):
-                if not _objects_valid(objects, stamp):    # another process may have built them
-                    _remove_stale_builds(root)
-                    _compile_objects(name, files, folder, stamp)
-        except FileLockTimeout as e:
-            raise KernelBuildError(f"runtime objects {name}: {e}") from None
+    if into is None and _objects_valid(objects, stamp):
+        return [str(p) for p in objects]
+    try:
+        with locked(root / f"{name}.lock", lock_timeout(BUILD_LOCK_TIMEOUT)):
+            if not _objects_valid(objects, stamp):    # another process may have built them
+                _remove_stale_builds(root)
+                _compile_objects(name, files, folder, stamp)
+            if into is not None:
+                objects = _copies(objects, into)
+    except FileLockTimeout as e:
+        raise KernelBuildError(f"runtime objects {name}: {e}") from None
     return [str(p) for p in objects]
+
+
+def _copies(objects: list[Path], into: Path) -> list[Path]:
+    """Copies of the runtime objects in the folder ``into`` (created)."""
+    try:
+        into.mkdir(exist_ok=True)
+        return [Path(shutil.copy2(p, into / p.name)) for p in objects]
+    except OSError as e:
+        raise KernelBuildError(f"cannot copy the runtime objects into {into}: {e.strerror or e}") from None
 
 
 def _objects_valid(objects: list[Path], stamp: Path) -> bool:
@@ -227,7 +243,7 @@ def _build_folder(what: str, cache: Path, files: dict):
                                "install one (e.g. `apt-get install gcc`) or set CC")
     print(f"rotplate: compiling {what} (first use; cached in {cache})", file=sys.stderr)
     try:
-        tmpdir = tempfile.TemporaryDirectory(dir=cache, prefix=f".build-{os.getpid()}-")
+        tmpdir = tempfile.TemporaryDirectory(dir=cache, prefix=build_folder_prefix())
     except OSError as e:
         raise KernelBuildError(f"cannot compile in the kernel cache {cache}: {e.strerror or e}") from None
     with tmpdir as tmp:
@@ -347,9 +363,8 @@ def _try_import(lib: Path, stamp: Path, modname: str, final: bool = False):
 
 def _remove_stale_builds(root: Path) -> None:
     """Build folders whose process is gone (killed during a compile)."""
-    for d in root.glob(".build-*"):
-        pid = d.name.split("-")[1] if d.name.count("-") >= 2 else ""
-        if pid.isdigit() and not process_alive(int(pid)):
+    for d in root.glob(f"{BUILD_PREFIX}*"):
+        if d.is_dir() and not owner_alive(d):
             shutil.rmtree(d, ignore_errors=True)
 
 
@@ -359,7 +374,7 @@ def _compile(modname, files, cdef, glue, defines, lib: Path, stamp: Path) -> Non
         ffi.cdef(cdef)
         linked = {f"{n}.c" for n in CORE} if "ode.c" in files else set()
         sources = [str(tmp / n) for n in sorted(files) if n.endswith(".c") and n not in linked]
-        objects = core_objects() if linked else []
+        objects = core_objects(into=tmp / "core") if linked else []
         ffi.set_source(modname, glue, sources=sources, include_dirs=[str(tmp)], extra_objects=objects,
                        extra_compile_args=list(CFLAGS) + defines, libraries=["m"])
         try:

@@ -11,6 +11,14 @@ a traceback: :func:`cache_dir` says why on one line and falls back to a
 private temporary cache for this process (removed at exit), so a run still
 works, only without keeping its kernels.  ``rotplate cache info`` and
 ``rotplate cache clear`` show and empty it.
+
+Who owns what: a build works in a folder ``.build-<pid>-*`` of its process
+and writes its results through files ``*.<pid>.part``, all under the lock
+``<entry>.lock`` of the entry it builds (an ``flock`` the kernel releases when
+the process dies).  An owner that is alive keeps its files: the stale-build
+removal of :mod:`runtime.native.build` and :func:`clear_cache` take only what
+a dead process left, and :func:`clear_cache` leaves an entry whose lock is
+held (being built, or being linked against) for the next clear.
 """
 from __future__ import annotations
 
@@ -22,16 +30,18 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..io.locks import FileLockTimeout, locked, process_alive
 from ..plumbing import environment
 from ..plumbing.errors import KernelBuildError
 
 __all__ = ["ENV", "cache_dir", "configured_cache", "unusable_reason", "cache_info", "clear_cache",
-           "MODULE_PREFIX"]
+           "Cleared", "owner_alive", "build_folder_prefix", "MODULE_PREFIX", "BUILD_PREFIX"]
 
 ENV = "ROTPLATE_CACHE"
-#: Every file the cache owns starts with this (modules, stamps, locks, build folders).
+#: Every file the cache owns starts with this (modules, stamps, locks) ...
 MODULE_PREFIX = "_rotplate_"
-_BUILD_PREFIX = ".build-"
+#: ... or with this (the private folders and probes of a process: ``.build-<pid>-*``).
+BUILD_PREFIX = ".build-"
 
 _checked: dict[Path, str | None] = {}     # resolved path -> why it is unusable (None: usable)
 _fallback: Path | None = None
@@ -60,7 +70,7 @@ def unusable_reason(path: Path) -> str | None:
     if not path.is_dir():
         return "it is not a directory"
     try:
-        fd, probe = tempfile.mkstemp(dir=path, prefix=f"{_BUILD_PREFIX}probe-")
+        fd, probe = tempfile.mkstemp(dir=path, prefix=f"{build_folder_prefix()}probe-")
         try:
             os.write(fd, b"\0" * 4096)
             os.fsync(fd)
@@ -113,20 +123,38 @@ class CacheInfo:
                 f"  compiled modules: {self.modules} ({self.bytes / 1e6:.1f} MB)")
 
 
+def build_folder_prefix() -> str:
+    """Name prefix of this process's private build folders and probes: ``.build-<pid>-``."""
+    return f"{BUILD_PREFIX}{os.getpid()}-"
+
+
+def owner_alive(p: Path) -> bool:
+    """Whether the process named in a build folder (``.build-<pid>-*``) or a partial
+    file (``*.<pid>.part``) still runs; False when the name names no process."""
+    name = p.name
+    if name.startswith(BUILD_PREFIX):
+        pid = name[len(BUILD_PREFIX):].split("-")[0]
+    elif name.endswith(".part"):
+        pid = name[:-len(".part")].rsplit(".", 1)[-1]
+    else:
+        return False
+    return pid.isdigit() and process_alive(int(pid))
+
+
 def _owned(path: Path) -> list[Path]:
     """Entries of the cache folder that belong to rotplate (never anything else)."""
     try:
-        return [p for p in path.iterdir() if p.name.startswith((MODULE_PREFIX, _BUILD_PREFIX))]
+        return [p for p in path.iterdir() if p.name.startswith((MODULE_PREFIX, BUILD_PREFIX))]
     except OSError:
         return []
 
 
 def _size(p: Path) -> int:
-    if p.is_dir() and not p.is_symlink():
-        return sum(_size(c) for c in p.iterdir())
     try:
+        if p.is_dir() and not p.is_symlink():
+            return sum(_size(c) for c in p.iterdir())
         return p.lstat().st_size
-    except OSError:
+    except OSError:                     # gone meanwhile
         return 0
 
 
@@ -139,17 +167,58 @@ def cache_info() -> CacheInfo:
     return CacheInfo(path, where, problem, modules, sum(_size(p) for p in owned))
 
 
-def clear_cache() -> tuple[int, int]:
-    """Remove every compiled kernel (and stamp, lock, build folder) from the cache;
-    other files in the folder are left alone.  Returns (entries, bytes) removed."""
+@dataclass(frozen=True)
+class Cleared:
+    """What :func:`clear_cache` did: ``removed`` entries of ``bytes`` in all, and
+    ``kept`` entries that running processes own (builds in progress)."""
+
+    removed: int
+    bytes: int
+    kept: int
+
+
+def clear_cache() -> Cleared:
+    """Remove every compiled kernel (and stamp, lock, build folder) from the cache,
+    except what a running build owns (the module docstring); other files in the
+    folder are left alone.  Raises KernelBuildError when the folder cannot be changed."""
     path, _ = configured_cache()
+    try:
+        return _clear(path)
+    except OSError as e:
+        raise KernelBuildError(f"cannot clear the kernel cache {path}: {e.strerror or e}") from None
+
+
+def _clear(path: Path) -> Cleared:
     owned = _owned(path) if path.is_dir() else []
-    n = size = 0
+    groups: dict[str, list[Path]] = {}
+    removed = size = kept = 0
     for p in owned:
-        size += _size(p)
-        if p.is_dir() and not p.is_symlink():
-            shutil.rmtree(p, ignore_errors=True)
+        if p.name.startswith(BUILD_PREFIX):
+            if owner_alive(p):
+                kept += 1
+            else:
+                size += _remove(p)
+                removed += 1
         else:
-            p.unlink(missing_ok=True)
-        n += 1
-    return n, size
+            groups.setdefault(p.name.split(".")[0], []).append(p)
+    for key, entries in groups.items():
+        lock = path / f"{key}.lock"
+        try:
+            with locked(lock, 0.0):     # removed while held: a waiter on it takes the next one
+                size += sum(_remove(p) for p in entries if p != lock)
+                lock.unlink(missing_ok=True)
+        except FileLockTimeout:         # a build holds it: its files stay, whole
+            kept += len(entries)
+            continue
+        removed += len(entries)
+    return Cleared(removed, size, kept)
+
+
+def _remove(p: Path) -> int:
+    """Remove a file or folder of the cache; its size in bytes."""
+    size = _size(p)
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    else:
+        p.unlink(missing_ok=True)
+    return size

@@ -10,9 +10,17 @@ reference point for tests and for the NumPy-free fast path in
 State conventions (SI units, J = Nx Ny modes): ``q`` [m] and ``qd`` [m/s]
 are 1-D arrays of length J with ``w(x, y) = sum_j psi_j(x/a, y/b) q_j``;
 ``Omega`` [rad/s] is the hub speed, ``tau`` [N m] the hub torque.
+
+Threads: the kernels write scratch memory the C model struct points to
+(``work``, and ``xwork`` of the exact order), and cffi releases the GIL while
+they run.  A :class:`Model` therefore gives every thread its own copy of the
+struct with its own scratch (:attr:`Model.struct`), made on the thread's
+first use; the coefficient arrays and tables stay shared (they are only read).
 """
 from __future__ import annotations
 
+import difflib
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,7 +28,7 @@ import numpy as np
 from derive.effects import EFFECTS, OWN_STRUCTURE
 
 from ..model.coefficients import coefficient_arrays, damping_matrix, tip_shape
-from ..model.configuration import Configuration
+from ..model.configuration import Configuration, check_modes
 from ..model.equations import equations, variant_metadata
 from . import build as _build
 from . import exact as _exact
@@ -70,13 +78,24 @@ class Model:
 
     Use :func:`build_model`, which resolves the effects of a model order.  The
     methods evaluate the kernels in SI units (``q`` [m], ``qd`` [m/s], ``Omega``
-    [rad/s]).  A Model is not safe to share between threads: its kernels write
-    a scratch buffer it owns (build one per thread).
+    [rad/s]).  A Model may be shared between threads: each thread evaluates
+    with its own scratch memory (:attr:`struct`), so concurrent runs of one
+    model give the results they give one at a time.
+
+    Raises
+    ------
+    SceneError
+        ``Nx`` or ``Ny`` outside what a scene's [modes] section accepts
+        (integers in 1..MAX_MODES; ``Ny = 1`` for a beam).
     """
 
     def __init__(self, configuration: Configuration, Nx: int, Ny: int, effects, motion: str,
                  extended: bool | None = None, scheme: str | None = None, solver: str | None = None,
                  specialize: bool | None = None):
+        if not isinstance(configuration, Configuration):
+            raise TypeError(f"expected a runtime.Configuration, got {type(configuration).__name__}")
+        Nx, Ny = check_modes(configuration.body, Nx, Ny, "runtime.Model")
+        effects = _known_effects(effects)
         # an effect set with effects of an order that has structures of its own (exact) selects them
         own = sorted({EFFECTS[e].order for e in effects if EFFECTS[e].order in OWN_STRUCTURE})
         self.order = own[0] if own else None
@@ -128,9 +147,9 @@ class Model:
             self._keep.append(tab)
             s.tab = tab
         self.exact_grid = None
+        self._exact_work_size = 0
         if "exact" in meta:
             self._bind_exact(s, values)
-        self.struct = s
         self._fn = {name: getattr(self.lib, f"{self.variant.prefix}_{name}")
                     for name in ("kinetic_energy", "strain_energy", "hub_momentum", "work_size")}
         if motion == "free":
@@ -138,8 +157,14 @@ class Model:
         else:
             self._fn["mass_forces"] = getattr(self.lib, f"{self.variant.prefix}_prescribed_mass_forces")
             self._fn["hub_torque"] = getattr(self.lib, f"{self.variant.prefix}_hub_torque")
-        self.work = np.zeros(max(1, int(self._fn["work_size"](s))))
-        s.work = self.ffi.cast("double *", self.work.ctypes.data)
+        self._work_size = max(1, int(self._fn["work_size"](s)))
+        self._scratch_lock = threading.Lock()
+        # thread id -> (struct, its scratch arrays), kept while the model lives: a struct
+        # handed to a C context stays valid after its thread ends (a new thread that gets
+        # the same id takes it over); _local finds the calling thread's without a lock
+        self._scratch = {threading.get_ident(): self._with_scratch(s)}
+        self._local = threading.local()
+        self._local.struct = s
         self.n = self.J + 1 if motion == "free" else self.J
         self._C = None
         if solver not in (None, "block", "cholesky"):
@@ -159,8 +184,7 @@ class Model:
             tab[k] = self._ptr(arr)
         self._keep.append(tab)
         s.xtab = tab
-        self.exact_work = np.zeros(max(1, int(getattr(self.lib, f"{self.variant.prefix}_exact_work_size")(s))))
-        s.xwork = self.ffi.cast("double *", self.exact_work.ctypes.data)
+        self._exact_work_size = max(1, int(getattr(self.lib, f"{self.variant.prefix}_exact_work_size")(s)))
         self._tip_nodes = _exact.tip_nodes(self.Nx, self.Ny, values, g)
 
     def _factor_constant_mass(self, constant: dict) -> None:
@@ -174,11 +198,45 @@ class Model:
         block = M[1:, 1:] if self.motion == "free" else M
         self._mass_L = np.ascontiguousarray(np.linalg.cholesky(block))
         self.solver = "block"
-        self.struct.mass_L = self._ptr(self._mass_L)
+        s = self.struct
+        s.mass_L = self._ptr(self._mass_L)
         if self.motion == "free" and constant.get("M0n"):
             self._mass_x = np.ascontiguousarray(np.linalg.solve(block, M[1:, 0]))
-            self.struct.mass_x = self._ptr(self._mass_x)
-            self.struct.mass_sxs = float(M[0, 1:] @ self._mass_x)
+            s.mass_x = self._ptr(self._mass_x)
+            s.mass_sxs = float(M[0, 1:] @ self._mass_x)
+
+    # -- scratch memory per thread ------------------------------------------
+    @property
+    def struct(self):
+        """The C model struct (``<structure>_model *``) of the calling thread: the
+        model's values and shared coefficient arrays, with scratch memory of its own."""
+        try:
+            return self._local.struct
+        except AttributeError:
+            return self._thread_struct()
+
+    def _thread_struct(self):
+        """The struct of a thread that has none yet: a copy of the model's first
+        struct with fresh scratch (or the one a finished thread of the same id left)."""
+        ident = threading.get_ident()
+        with self._scratch_lock:
+            if ident not in self._scratch:
+                first = next(iter(self._scratch.values()))[0]
+                self._scratch[ident] = self._with_scratch(self.ffi.new(f"{self.structure}_model *", first[0]))
+            s = self._scratch[ident][0]
+        self._local.struct = s
+        return s
+
+    def _with_scratch(self, s) -> tuple:
+        """``(s, buffers)`` with ``s.work`` (and ``s.xwork``) pointing at new zeroed buffers."""
+        work = np.zeros(self._work_size)
+        s.work = self.ffi.cast("double *", work.ctypes.data)
+        buffers = [work]
+        if self._exact_work_size:
+            xwork = np.zeros(self._exact_work_size)
+            s.xwork = self.ffi.cast("double *", xwork.ctypes.data)
+            buffers.append(xwork)
+        return s, buffers
 
     # -- plumbing --------------------------------------------------------
     def _ptr(self, arr: np.ndarray):
@@ -198,12 +256,43 @@ class Model:
     # -- public API -------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
         """Generalized mass matrix [SI]: (J+1, J+1) hub first (free), or the
-        (J, J) modal block (prescribed)."""
+        (J, J) modal block (prescribed).
+
+        Parameters
+        ----------
+        q : ndarray, shape (J,)
+            Generalized coordinates [m] (``J = Nx Ny``).
+
+        Returns
+        -------
+        ndarray, shape (J+1, J+1) or (J, J)
+            ``M(q)``, symmetric: hub entry [kg m^2], hub-mode coupling [kg m],
+            modal block [kg].
+        """
         return self.mass_and_forces(q, np.zeros(self.J), 0.0, 0.0)[0]
 
     def generalized_forces(self, q, qd, Omega: float, drive: float = 0.0) -> np.ndarray:
         """Free hub: ``Q`` (J+1) with ``drive = tau`` [N m].  Prescribed:
-        ``Q2 - M21 Omegadot`` (J) with ``drive = Omegadot`` [rad/s^2]."""
+        ``Q2 - M21 Omegadot`` (J) with ``drive = Omegadot`` [rad/s^2].
+
+        Parameters
+        ----------
+        q : ndarray, shape (J,)
+            Generalized coordinates [m] (``J = Nx Ny``).
+        qd : ndarray, shape (J,)
+            Their rates [m/s].
+        Omega : float
+            Hub spin [rad/s].
+        drive : float
+            The hub torque ``tau`` [N m] (free) or the spin acceleration
+            ``Omegadot`` [rad/s^2] (prescribed).
+
+        Returns
+        -------
+        ndarray, shape (J+1,) or (J,)
+            Right-hand side of ``M vdot = Q``: hub row [N m] first (free), modal
+            rows [N].
+        """
         return self.mass_and_forces(q, qd, Omega, drive)[1]
 
     def mass_and_forces(self, q, qd, Omega: float, drive: float):
@@ -215,7 +304,26 @@ class Model:
         return M, Q
 
     def hub_torque(self, q, qd, qdd, Omega: float, Omegadot: float) -> float:
-        """Drive torque [N m] a prescribed ``Omega(t)`` needs (prescribed variant)."""
+        """Drive torque [N m] a prescribed ``Omega(t)`` needs (prescribed variant).
+
+        Parameters
+        ----------
+        q : ndarray, shape (J,)
+            Generalized coordinates [m] (``J = Nx Ny``).
+        qd : ndarray, shape (J,)
+            Their rates [m/s].
+        qdd : ndarray, shape (J,)
+            Their accelerations [m/s^2].
+        Omega : float
+            Hub spin [rad/s].
+        Omegadot : float
+            Hub spin acceleration [rad/s^2].
+
+        Returns
+        -------
+        float
+            The hub torque ``tau`` [N m].
+        """
         if self.motion != "prescribed":
             raise AttributeError("hub_torque belongs to the prescribed-motion variant")
         q, qd, qdd = self._vec(q), self._vec(qd), self._vec(qdd)
@@ -223,17 +331,58 @@ class Model:
                                       float(Omega), float(Omegadot))
 
     def kinetic_energy(self, q, qd, Omega: float) -> float:
-        """Kinetic energy T [J] of hub and body."""
+        """Kinetic energy T [J] of hub and body.
+
+        Parameters
+        ----------
+        q : ndarray, shape (J,)
+            Generalized coordinates [m] (``J = Nx Ny``).
+        qd : ndarray, shape (J,)
+            Their rates [m/s].
+        Omega : float
+            Hub spin [rad/s].
+
+        Returns
+        -------
+        float
+            ``T`` [J].
+        """
         q, qd = self._vec(q), self._vec(qd)
         return self._fn["kinetic_energy"](self.struct, self._dp(q), self._dp(qd), float(Omega))
 
     def strain_energy(self, q) -> float:
-        """Bending strain energy U [J]."""
+        """Bending strain energy U [J].
+
+        Parameters
+        ----------
+        q : ndarray, shape (J,)
+            Generalized coordinates [m] (``J = Nx Ny``).
+
+        Returns
+        -------
+        float
+            ``U`` [J].
+        """
         q = self._vec(q)
         return self._fn["strain_energy"](self.struct, self._dp(q))
 
     def hub_momentum(self, q, qd, Omega: float) -> float:
-        """Hub angular momentum ``dT/dOmega`` [kg m^2/s]."""
+        """Hub angular momentum ``dT/dOmega`` [kg m^2/s].
+
+        Parameters
+        ----------
+        q : ndarray, shape (J,)
+            Generalized coordinates [m] (``J = Nx Ny``).
+        qd : ndarray, shape (J,)
+            Their rates [m/s].
+        Omega : float
+            Hub spin [rad/s].
+
+        Returns
+        -------
+        float
+            ``H = dT/dOmega`` [kg m^2/s].
+        """
         q, qd = self._vec(q), self._vec(qd)
         return self._fn["hub_momentum"](self.struct, self._dp(q), self._dp(qd), float(Omega))
 
@@ -244,7 +393,18 @@ class Model:
     def tip_deflection(self, q) -> np.ndarray:
         """The deflection of the tip midpoint [m] at the states ``q`` ((n, J) or (J,)):
         ``w(a, b/2) = psi(a, b/2) . q`` for the polynomial orders, the exact
-        ``Z(a, b/2) = int_0^a sin(phi)`` for the exact order."""
+        ``Z(a, b/2) = int_0^a sin(phi)`` for the exact order.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n, J) or (J,)
+            Generalized coordinates [m] of ``n`` states (or of one).
+
+        Returns
+        -------
+        ndarray, shape (n,), or float
+            Tip-midpoint deflection [m] of each state (a float for one state).
+        """
         q = np.asarray(q, dtype=float)
         if self.exact_grid is None:
             return q @ self.tip_shape()
@@ -266,7 +426,19 @@ class Model:
         return self._C
 
     def dissipation(self, qd) -> float:
-        """Rayleigh dissipation function ``R(qd)`` [W / 2]: the power lost is ``2 R``."""
+        """Rayleigh dissipation function ``R(qd)`` [W / 2]: the power lost is ``2 R``.
+
+        Parameters
+        ----------
+        qd : ndarray, shape (J,)
+            Rates of the generalized coordinates [m/s] (``J = Nx Ny``).
+
+        Returns
+        -------
+        float
+            ``R = 1/2 qd^T C qd`` [W], half the power lost (zero without
+            damping effects).
+        """
         qd = self._vec(qd)
         return 0.5 * float(qd @ self.damping_matrix() @ qd)
 
@@ -308,10 +480,30 @@ def build_model(configuration: Configuration, Nx: int, Ny: int, order: str = "ho
     -------
     Model
         The bound kernels (``mass_matrix``, ``generalized_forces``, energies, ...).
+
+    Raises
+    ------
+    SceneError
+        ``Nx`` or ``Ny`` outside what a scene's [modes] section accepts
+        (integers in 1..MAX_MODES; ``Ny = 1`` for a beam).
     """
-    if configuration.body.structure == "beam" and Ny != 1:
-        raise ValueError("a beam has one mode family: use Ny = 1")
+    if not isinstance(configuration, Configuration):
+        raise TypeError(f"expected a runtime.Configuration, got {type(configuration).__name__}")
+    Nx, Ny = check_modes(configuration.body, Nx, Ny, "runtime.build_model")
     if effects is None:
         effects = configuration.resolve(order, extended=extended).effects
     return Model(configuration, Nx, Ny, tuple(effects), motion, extended=extended,
                  scheme=scheme, solver=solver, specialize=specialize)
+
+
+def _known_effects(effects) -> tuple[str, ...]:
+    """``effects`` as a tuple, every name one of ``derive.effects.EFFECTS`` (else a ValueError)."""
+    if isinstance(effects, str):
+        raise TypeError("effects must be a sequence of effect names, not one string")
+    names = tuple(effects)
+    for name in names:
+        if name not in EFFECTS:
+            close = difflib.get_close_matches(str(name), list(EFFECTS), n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else f"; known effects: {', '.join(EFFECTS)}"
+            raise ValueError(f"{name!r} is not a known effect{hint}")
+    return names

@@ -162,7 +162,8 @@ def _stability_panel(ax, report, runs):
     ax.set_ylabel("right-hand-side evaluations")
     ax.set_title(f"{order} {nx}x{ny}: cost vs rtol (highest mode {w:.4g} rad/s)")
     ax.grid(True, which="major", alpha=0.3)
-    ax.legend(fontsize=6.5)
+    if ax.get_legend_handles_labels()[0]:          # a ladder stopped early may have no such run yet
+        ax.legend(fontsize=6.5)
 
 
 def modes_figure(report) -> dict:

@@ -8,9 +8,10 @@
                             damping took out), and the power-balance residual on
                             its own scale below;
 ``free_phase_figure(res)``  the free rotation after the drive (paper Fig. 4):
-                            T, U and T + U on the free phase's own scale, and
-                            the relative drift of T + U and of the hub angular
-                            momentum below;
+                            the envelope of T and U (range and mean over a few
+                            periods) and T + U on the free phase's own scale, a
+                            zoom on its first periods, and the relative drift of
+                            T + U and of the hub angular momentum below;
 ``tip_label(scene)``        ``w(a, b/2)`` for a plate, ``w(L)`` for a beam.
 
 Units are SI.  Every function returns a :class:`matplotlib.figure.Figure`;
@@ -20,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .figures import COLUMN, new_figure, style
+from .figures import COLUMN, STYLE, new_figure, style
 
 __all__ = ["tip_figure", "energy_figure", "free_phase_figure", "tip_label", "run_label", "LINES"]
 
@@ -46,21 +47,28 @@ def run_label(res) -> str:
 
 
 def _mark_end(ax, res, line, ylim=None):
-    """An 'x' and the stop time where a run ended before t_end (at the edge of
-    the axes, with "off scale", when its last deflection is outside ``ylim``)."""
+    """An 'x' at the time a run ended before t_end, labelled with that time.
+
+    When its last deflection is outside ``ylim`` the 'x' sits on the edge of the
+    axes at the stop time, a dotted line along that edge marks where the curve
+    was off scale (from the time it left the axes), and the label gives both
+    times and the last deflection.  Call once the axes hold every curve (the
+    label goes left of the 'x' in the right third of the time axis)."""
     if res.status == "ok" or res.t.size == 0:
         return
-    y, note = float(res.tip[-1]), ""
+    x, y, note = float(res.t_stop), float(res.tip[-1]), ""
     if ylim is not None and not ylim[0] <= y <= ylim[1]:
-        y, note = (ylim[1] if y > ylim[1] else ylim[0]), f"\n(w = {res.tip[-1]:.3g} m, off scale)"
-        t_in = res.t[(res.tip >= ylim[0]) & (res.tip <= ylim[1])]
-        x = float(t_in[-1]) if t_in.size else float(res.t[-1])
-    else:
-        x = float(res.t[-1])
-    ax.plot([x], [y], marker="x", ms=7, mew=1.6, color=line["color"], ls="none", zorder=5, clip_on=False)
-    ax.annotate(f"{res.status}\nt = {res.t_stop:.3g} s{note}", (x, y), xytext=(5, -4 if note else 0),
+        y = ylim[1] if y > ylim[1] else ylim[0]
+        inside = np.flatnonzero((res.tip >= ylim[0]) & (res.tip <= ylim[1]))
+        left = float(res.t[inside[-1] + 1]) if inside.size and inside[-1] + 1 < res.t.size else float(res.t[0])
+        ax.plot([left, x], [y, y], color=line["color"], ls=":", lw=1.4, clip_on=False, zorder=5)
+        note = f"\n(w = {res.tip[-1]:.3g} m;\noff scale from t = {left:.3g} s)"
+    t0, t1 = ax.get_xlim()
+    right = (x - t0) / (t1 - t0) > 2 / 3 if t1 > t0 else False
+    ax.plot([x], [y], marker="x", ms=7, mew=1.6, color=line["color"], ls="none", zorder=6, clip_on=False)
+    ax.annotate(f"{res.status}\nt = {res.t_stop:.3g} s{note}", (x, y), xytext=(-5 if right else 5, -4 if note else 0),
                 textcoords="offset points", fontsize=6.5, color=line["color"], va="top" if note else "center",
-                bbox=dict(fc="white", ec="none", alpha=0.8, pad=0.3))
+                ha="right" if right else "left", bbox=dict(fc="white", ec="none", alpha=0.8, pad=0.3))
 
 
 def tip_figure(results, labels=None, title: str | None = None, difference: bool | None = None,
@@ -89,9 +97,9 @@ def tip_figure(results, labels=None, title: str | None = None, difference: bool 
         if ylim is not None:
             ax.set_ylim(*ylim)
         for i, (res, lab) in enumerate(zip(results, labels)):
-            line = LINES[i % len(LINES)]
-            ax.plot(res.t, res.tip, label=lab, **line)
-            _mark_end(ax, res, line, ylim)
+            ax.plot(res.t, res.tip, label=lab, **LINES[i % len(LINES)])
+        for i, res in enumerate(results):
+            _mark_end(ax, res, LINES[i % len(LINES)], ylim)
         where = " / ".join(sorted({tip_label(r.scene) for r in results}, reverse=True)) if len(kinds) > 1 \
             else tip_label(results[0].scene)
         # two structures: where each tip is read goes on its own line (one line overflows a column)
@@ -147,27 +155,128 @@ def energy_figure(res, width: float = COLUMN):
 
 
 def free_phase_figure(res, free_from: float, width: float = COLUMN):
-    """The hub turning freely (``t >= free_from``, paper Fig. 4): T, U and T + U on
-    their own scale; below, the relative drift ``(E - E(t_f)) / E(t_f)`` and
-    ``(H - H(t_f)) / max |H|`` of the run (``t_f = free_from``)."""
+    """The hub turning freely (``t >= free_from``, paper Fig. 4), in three panels:
+
+    * the envelope of T and U over the free phase (their range and mean over
+      blocks of ``ENVELOPE_PERIODS`` periods of U's oscillation) and T + U: the
+      energy exchanged between kinetic and strain at constant total, readable
+      however many periods the phase holds;
+    * a zoom on the first ``ZOOM_PERIODS`` periods: T, U and T + U sample by sample;
+    * the relative drift ``(E - E(t_f)) / E(t_f)`` and ``(H - H(t_f)) / max |H|``
+      of the run (``t_f = free_from``).
+
+    U gets an axis of its own (right) when its swing is below ``OWN_AXIS`` of T
+    (a hub that keeps spinning carries most of T).  Energies in J, times in s."""
     sel = res.t >= free_from - 1e-12
     t, T, U, E, H = res.t[sel], res.T[sel], res.U[sel], res.E[sel], res.H[sel]
     with style():
-        fig, (ax, ax2) = new_figure(width, 3.8, 2, 1, sharex=True, gridspec_kw={"height_ratios": [1.6, 1]})
-        ax.plot(t, T, label="T (kinetic)", **LINES[0])
-        ax.plot(t, U, label="U (strain)", **LINES[1])
-        ax.plot(t, E, label="T + U", color="k", lw=1.4)
-        ax.set_ylabel("energy [J]")
-        if E.size and np.max(E) > 0:
-            ax.set_ylim(bottom=min(0.0, float(np.min(U))), top=1.15 * float(np.max(E)))
-        ax.legend(loc="upper right", ncol=3, fontsize=6.5)
-        ax.set_title(f"free rotation after t = {free_from:g} s: T + U = {E[0]:.4g} J" if E.size else "free rotation")
+        fig, (ax, zoom, ax2) = new_figure(width, 5.4, 3, 1, gridspec_kw={"height_ratios": [1.5, 1.2, 1]})
+        title = f"free rotation after t = {free_from:g} s"
         if E.size:
+            period = _period(t, U)
+            title += f": T + U = {E[0]:.4g} J\n" + _envelope_panel(ax, t, T, U, E, period)
+            _zoom_panel(zoom, t, T, U, E, period)
             Hs = max(float(np.max(np.abs(res.H))), 1e-300)
             ax2.plot(t, (E - E[0]) / abs(E[0]) if E[0] else E - E[0], color="k", label="T + U")
             ax2.plot(t, (H - H[0]) / Hs, color=LINES[2]["color"], ls="--", label="hub momentum dT/dOmega")
             ax2.ticklabel_format(axis="y", style="sci", scilimits=(0, 0))
             ax2.legend(loc="best", fontsize=6.5)
+            ax2.set_xlim(ax.get_xlim())
+        ax.set_title(title)
         ax2.set_ylabel("relative drift")
         ax2.set_xlabel("t [s]")
     return fig
+
+
+#: Periods of U's oscillation per block of the free-phase envelope, and in the zoom.
+ENVELOPE_PERIODS = 2
+ZOOM_PERIODS = 3
+#: U is drawn on an axis of its own when its swing is below this fraction of max T.
+OWN_AXIS = 0.1
+
+
+def _period(t: np.ndarray, x: np.ndarray) -> float:
+    """The dominant period [s] of ``x(t)`` on the uniform grid ``t``: the peak of the
+    spectrum of ``x`` less its linear trend, among periods that fit four times
+    into the interval; nan when there is none."""
+    if t.size < 16:
+        return float("nan")
+    x = x - np.polyval(np.polyfit(t - t[0], x, 1), t - t[0])
+    amp = np.abs(np.fft.rfft(x))
+    freq = np.fft.rfftfreq(x.size, (t[-1] - t[0]) / (t.size - 1))
+    fits = freq >= 4.0 / (t[-1] - t[0])
+    if not np.any(amp[fits] > 0):
+        return float("nan")
+    return float(1.0 / freq[fits][int(np.argmax(amp[fits]))])
+
+
+def _u_axis(ax, T: np.ndarray, U: np.ndarray):
+    """The axes U is drawn on: ``ax``, or a right-hand axis of its own when its swing
+    is below ``OWN_AXIS`` of max T."""
+    if float(np.ptp(U)) >= OWN_AXIS * float(np.max(np.abs(T))):
+        return ax
+    right = ax.twinx()
+    right.set_ylabel("U [J]", color=LINES[1]["color"])
+    right.tick_params(axis="y", colors=LINES[1]["color"])
+    right.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
+    right.grid(False)
+    return right
+
+
+def _legend(ax, right, **kw) -> None:
+    """One legend for the curves of ``ax`` and of U's own axis ``right``."""
+    handles, labels = ax.get_legend_handles_labels()
+    if right is not ax:
+        h, lab = right.get_legend_handles_labels()
+        handles, labels = handles + h, labels + lab
+    ax.legend(handles, labels, fontsize=6, **kw)
+
+
+def _limits(ax, right, U, E) -> None:
+    """From zero (or below, for a negative U) to above the largest energy, room for the legend."""
+    top = float(np.max(E))
+    if right is ax:
+        ax.set_ylim(min(0.0, float(np.min(U))), 1.3 * top if top > 0 else None)
+        return
+    ax.set_ylim(0.0, 1.3 * top if top > 0 else None)
+    lo, hi = float(np.min(U)), float(np.max(U))
+    right.set_ylim(min(0.0, lo), hi + 0.3 * (hi - min(0.0, lo)) if hi > lo else None)
+
+
+def _envelope_panel(ax, t, T, U, E, period: float) -> str:
+    """T and U as their range (band) and mean (line) over blocks of samples, drawn as
+    steps over each block, and T + U itself; returns what a block is, for the title."""
+    n = max(1, int(round(ENVELOPE_PERIODS * period / ((t[-1] - t[0]) / (t.size - 1))))) \
+        if np.isfinite(period) else 1
+    starts = np.arange(0, t.size, n)
+    if starts.size > 1 and t.size - starts[-1] < n / 2:     # a short last block joins the one before
+        starts = starts[:-1]
+    edges = np.append(t[starts], t[-1])
+    right = _u_axis(ax, T, U)
+    for x, name, line, where in ((T, "T", LINES[0], ax), (U, "U", LINES[1], right)):
+        lo, hi = np.minimum.reduceat(x, starts), np.maximum.reduceat(x, starts)
+        mean = np.add.reduceat(x, starts) / np.diff(np.append(starts, t.size))
+        where.stairs(hi, edges, baseline=lo, fill=True, color=line["color"], alpha=0.15, lw=0)
+        where.stairs(mean, edges, baseline=None, label=f"{name}: mean, range", color=line["color"], ls=line["ls"],
+                     lw=STYLE["lines.linewidth"])
+    ax.plot(t, E, label="T + U", color="k", lw=1.4)
+    _limits(ax, right, U, E)
+    ax.set_ylabel("energy [J]")
+    _legend(ax, right, loc="upper right", ncol=3 if right is ax else 2)
+    return (f"T and U: mean and range over {ENVELOPE_PERIODS} periods of U ({ENVELOPE_PERIODS * period:.3g} s)"
+            if n > 1 else "T and U sample by sample")
+
+
+def _zoom_panel(ax, t, T, U, E, period: float) -> None:
+    """T, U and T + U sample by sample over the first ``ZOOM_PERIODS`` periods of U."""
+    end = t[0] + ZOOM_PERIODS * period if np.isfinite(period) else t[-1]
+    sel = t <= end + 1e-12
+    right = _u_axis(ax, T, U)
+    ax.plot(t[sel], T[sel], label="T", **LINES[0])
+    right.plot(t[sel], U[sel], label="U", **LINES[1])
+    ax.plot(t[sel], E[sel], label="T + U", color="k", lw=1.4)
+    _limits(ax, right, U[sel], E[sel])
+    ax.set_ylabel("energy [J]")
+    ax.set_xlabel("t [s]")
+    ax.set_title(f"zoom: the first {ZOOM_PERIODS} periods of U" if np.isfinite(period) else "zoom", fontsize=7)
+    _legend(ax, right, loc="upper right", ncol=3)

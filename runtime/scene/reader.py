@@ -8,7 +8,10 @@ the first problem is reported; the order of the checks is described in
 from __future__ import annotations
 
 import difflib
+import errno
+import os
 import re
+import stat
 from dataclasses import replace
 from pathlib import Path
 
@@ -31,25 +34,17 @@ from .sections import (BEAM_TEXT, _KIND_SECTIONS, _MOTION_COMMON, _NAME_RE, PARA
                        MAX_DPI, METHODS, MIN_DPI, MIN_STEP_REL, MOTION_PARAMETERS, MOTION_TABLES, MOTION_TYPES, PRESCRIBED_MOTIONS,
                        TRACKS, Integrator, Modal, Modes, Motion, Output, TimeGrid)
 
-__all__ = ["read_toml", "read_scene", "body_effects", "default_effects"]
+__all__ = ["read_toml", "read_scene", "body_effects", "default_effects", "MAX_SCENE_BYTES"]
+
+
+#: Largest scene file read [bytes].  A scene rotplate writes back for the largest sweep it
+#: accepts (10^5 spins, one per line) is about 2.3 MiB; anything larger is not a scene.
+MAX_SCENE_BYTES = 8 * 2 ** 20
 
 
 def read_toml(path: Path, source: str) -> dict:
     """Parsed TOML document of ``path``; file-level problems as SceneError."""
-    try:
-        if path.is_dir():
-            raise SceneError("is a directory, not a scene file (scene files are *.toml)",
-                             source=source)
-        if not path.exists():
-            raise SceneError("no such scene file" + _file_suggestion(path), source=source)
-        raw = path.read_bytes()
-    except (OSError, ValueError) as e:          # ValueError: a NUL byte in the path
-        raise SceneError(f"cannot be read: {getattr(e, 'strerror', None) or e}", source=source) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as e:
-        raise SceneError(f"is not UTF-8 text (bad byte at offset {e.start})",
-                         source=source) from None
+    text = _scene_text(_scene_bytes(path, source), source)
     try:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
@@ -60,10 +55,70 @@ def read_toml(path: Path, source: str) -> dict:
         raise SceneError(f"invalid TOML: {' '.join(str(e).split())}", source=source) from None
 
 
-def _file_suggestion(path: Path) -> str:
-    """'; did you mean ...?' for a close sibling scene file, else ''."""
+def _scene_bytes(path: Path, source: str) -> bytes:
+    """The content of a scene file, at most MAX_SCENE_BYTES: a regular file is
+    refused by its size before it is read; anything else that can be read (a
+    pipe, a device) is read up to the limit."""
     try:
-        siblings = {p.stem: p.name for p in path.parent.iterdir() if p.suffix == ".toml"}
+        st = path.stat()
+    except FileNotFoundError:
+        raise SceneError(_missing_file(path), source=source) from None
+    except (OSError, ValueError) as e:          # ValueError: a NUL byte in the path
+        raise SceneError(_unreadable(e), source=source) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise SceneError("is a directory, not a scene file (scene files are *.toml)", source=source)
+    if stat.S_ISREG(st.st_mode) and st.st_size > MAX_SCENE_BYTES:
+        raise SceneError(f"is too large for a scene file: {st.st_size / 2 ** 20:,.1f} MiB, more than the "
+                         f"{MAX_SCENE_BYTES // 2 ** 20} MiB a scene file may have", source=source)
+    try:
+        if stat.S_ISREG(st.st_mode):
+            raw = path.read_bytes()
+        else:
+            with path.open("rb") as f:
+                raw = f.read(MAX_SCENE_BYTES + 1)
+    except (OSError, ValueError) as e:
+        raise SceneError(_unreadable(e), source=source) from None
+    if len(raw) > MAX_SCENE_BYTES:
+        raise SceneError(f"is not a scene file: it is {_file_kind(st.st_mode)} that gives more than the "
+                         f"{MAX_SCENE_BYTES // 2 ** 20} MiB a scene file may have", source=source)
+    return raw
+
+
+def _scene_text(raw: bytes, source: str) -> str:
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise SceneError(f"is not UTF-8 text (bad byte at offset {e.start})", source=source) from None
+
+
+def _missing_file(path: Path) -> str:
+    """Why a path that does not resolve to a file is not there: a dangling link, or no file."""
+    if path.is_symlink():
+        try:
+            target = os.readlink(path)
+        except OSError:
+            target = "?"
+        return f"is a symbolic link to '{target}', which does not exist"
+    return "no such scene file" + _file_suggestion(path)
+
+
+def _unreadable(e: Exception) -> str:
+    """The message of an error opening or reading a scene path."""
+    if getattr(e, "errno", None) == errno.ELOOP:
+        return "is a symbolic link that leads back to itself (a loop of links): point it at a scene file"
+    return f"cannot be read: {getattr(e, 'strerror', None) or e}"
+
+
+def _file_kind(mode: int) -> str:
+    kinds = ((stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"), (stat.S_ISFIFO, "a pipe"),
+             (stat.S_ISSOCK, "a socket"))
+    return next((name for test, name in kinds if test(mode)), "a file")
+
+
+def _file_suggestion(path: Path) -> str:
+    """'; did you mean ...?' for a close sibling scene file (another one), else ''."""
+    try:
+        siblings = {p.stem: p.name for p in path.parent.iterdir() if p.suffix == ".toml" and p.name != path.name}
     except OSError:
         return ""
     close = difflib.get_close_matches(path.stem, list(siblings), n=1, cutoff=0.75)

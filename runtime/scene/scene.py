@@ -168,12 +168,37 @@ class Scene:
         """A validated copy with dotted fields changed, e.g.
         ``scene.replace({"motion.tau0": 30, "modes.Nx": 5})``; a value ``None``
         removes the field (its default applies).  Raises SceneError (one line
-        naming the field) exactly as a scene file with those values would."""
+        naming the field) exactly as a scene file with those values would.
+
+        Parameters
+        ----------
+        changes : dict, optional
+            Dotted field -> new value (the command line's ``--set``), in the units
+            of the scene file (SI); default: no change.
+
+        Returns
+        -------
+        Scene
+            The changed scene, validated like a file (same source and name
+            unless ``scene.name`` is changed).
+        """
         return scene_from_dict(apply_changes(self.to_dict(), changes or {}, self.source),
                                source=self.source, default_name=self.name)
 
     def to_toml(self, header: str = "") -> str:
-        """The scene as a TOML file that loads back to an equal scene."""
+        """The scene as a TOML file that loads back to an equal scene.
+
+        Parameters
+        ----------
+        header : str
+            Text put before the tables, each of its lines as a ``#`` comment
+            (default: none).
+
+        Returns
+        -------
+        str
+            The TOML text.
+        """
         import tomli_w
         lines = "".join(f"# {line}\n" for line in header.splitlines())
         return lines + tomli_w.dumps(self.to_dict())

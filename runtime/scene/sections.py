@@ -10,6 +10,8 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..model.configuration import MAX_MODES as _MODEL_MAX_MODES
+
 __all__ = [
     "Modes", "Motion", "TimeGrid", "Integrator", "Output", "Modal",
     "KINDS", "MOTION_TYPES", "PRESCRIBED_MOTIONS", "TORQUE_MOTIONS", "FREE_MOTIONS",
@@ -22,10 +24,8 @@ __all__ = [
 
 KINDS = ("time", "modal")
 
-#: Largest Nx and Ny.  The quartic foreshortening arrays (G^X, G^Y) have J^4
-#: entries (J = Nx Ny); at 12 x 12 that is already 4.3e8, and the Chebyshev
-#: basis times xi^2 gets ill-conditioned beyond degree ~14.
-MAX_MODES = 12
+#: Largest Nx and Ny (the model layer's bound, which the API's build_model checks too).
+MAX_MODES = _MODEL_MAX_MODES
 
 MAX_N_OUT = 10 ** 6
 

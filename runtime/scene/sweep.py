@@ -9,7 +9,7 @@ A sweep file has ``kind = "sweep"``::
     [sweep]
     base = "torque60_hoc.toml"   # a scene file, relative to this file, or an inline [sweep.base] table
     mode = "grid"                # "grid" (Cartesian product of the axes) or "zip" (axes side by side)
-    max_points = 1000            # refuse more points than this (the command line's --max-points raises it)
+    max_points = 1000            # refuse more points than this (at most POINTS_CEILING; --max-points)
 
     [[sweep.axis]]
     field = "motion.tau0"
@@ -27,18 +27,26 @@ A sweep file has ``kind = "sweep"``::
     format = "png"               # the sweep's figures: png, svg or pdf
     dpi = 300                    # PNG resolution
 
-Every point is the base scene with the axes' values set (a scalar for a
-list-valued field, such as ``modal.Omega``, means a one-element list) and is
-validated like a scene file before any work starts.  A point's identity is a
-hash of its validated scene (without the name and the output settings), so a
-resumed sweep recognises the points it has already computed.
+What is checked when the sweep is loaded, before any work: the sections and
+keys, the base scene, the point count (from the axes' lengths alone, before
+any value is made or validated) against the limit, and every value of every
+axis alone (the base with that one value set), so that a value a field
+rejects is named by its axis.  The points themselves (a scalar for a
+list-valued field, such as ``modal.Omega``, means a one-element list) are
+built and validated one at a time when they are asked for
+(:class:`Points`): a sweep of ten million points costs no memory until its
+points are run.  A point's identity is a hash of its validated scene without
+the name and the output folder, the files it writes included (its
+``output.csv`` and ``output.plots`` are the sweep's ``point_csv`` and
+``point_plots``), so a resumed sweep reuses exactly the points whose results
+it would write again.
 """
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,10 +56,15 @@ from .fields import _Range, _Section, _type_name
 from .reader import _NAME_RE, read_toml
 from .sections import DEFAULT_DPI, DEFAULT_FORMAT, FORMATS, MAX_DPI, MIN_DPI
 
-__all__ = ["SweepScene", "Axis", "Point", "load_sweep", "sweep_from_dict", "MAX_POINTS", "MODES"]
+__all__ = ["SweepScene", "Axis", "Point", "Points", "load_sweep", "sweep_from_dict", "point_id", "MAX_POINTS",
+           "POINTS_CEILING", "MODES"]
 
 #: Points a sweep may have unless it (or --max-points) states more.
 MAX_POINTS = 1000
+#: The most points any sweep may state (sweep.max_points, --max-points).
+POINTS_CEILING = 10 ** 7
+#: Values a ``range`` axis may have.
+MAX_RANGE_VALUES = 10 ** 6
 MODES = ("grid", "zip")
 _SECTIONS = ("scene", "sweep", "output")
 _SWEEP_KEYS = ("base", "mode", "max_points", "axis")
@@ -82,6 +95,70 @@ class Point:
     id: str
 
 
+class Points(Sequence):
+    """The points of a sweep in order, each built and validated when asked for.
+
+    ``len(points)`` is known from the axes alone; ``points[i]`` validates point
+    ``i`` (about 0.2 ms) and raises :class:`SceneError` naming the point when
+    its values are rejected together (a slice gives a list of points);
+    ``points.changes(i)`` gives its axis
+    values without validating.  Grid points are numbered like
+    ``itertools.product`` of the axes (the last axis varies fastest).
+
+    Parameters
+    ----------
+    point_base : dict
+        The base scene as written, with the point output settings applied.
+    axes : tuple of Axis
+        The swept fields and their values.
+    mode : str
+        ``"grid"`` or ``"zip"`` (the axes then have equal lengths).
+    source : str
+        Named in error messages.
+    """
+
+    def __init__(self, point_base: dict, axes: tuple[Axis, ...], mode: str, source: str):
+        self._base, self._axes, self._mode, self._source = point_base, axes, mode, source
+        self._len = len(axes[0].values) if mode == "zip" else math.prod(len(a.values) for a in axes)
+
+    def __len__(self) -> int:
+        return self._len
+
+    def _index(self, index: int) -> int:
+        if not isinstance(index, int):
+            raise TypeError(f"sweep points are indexed by an integer, not {type(index).__name__}")
+        i = index + self._len if index < 0 else index
+        if not 0 <= i < self._len:
+            raise IndexError(f"point {index} of a sweep of {self._len} points")
+        return i
+
+    def changes(self, index: int) -> dict:
+        """``{field: value}`` of point ``index`` (not validated)."""
+        i = self._index(index)
+        if self._mode == "zip":
+            picks = [a.values[i] for a in self._axes]
+        else:
+            picks = []
+            for a in reversed(self._axes):
+                i, k = divmod(i, len(a.values))
+                picks.append(a.values[k])
+            picks.reverse()
+        return {a.field: _as_field_value(self._base, a.field, v) for a, v in zip(self._axes, picks)}
+
+    def __getitem__(self, index: int | slice) -> Point | list[Point]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(self._len))]
+        i = self._index(index)
+        changes = self.changes(i)
+        try:
+            scene = scene_from_dict(apply_changes(self._base, changes), source=self._source, check_output=False)
+        except SceneError as e:
+            where = ", ".join(f"{k} = {format_value(v)}" for k, v in changes.items())
+            raise SceneError(f"(point {i}: {where}) is rejected: {_inner(e)}", field="sweep.axis",
+                             source=self._source) from None
+        return Point(i, changes, scene, point_id(scene))
+
+
 @dataclass(frozen=True)
 class SweepScene:
     """A validated sweep.
@@ -89,10 +166,11 @@ class SweepScene:
     name, description: the ``[scene]`` entries; ``base``: the studied scene as
     validated and ``base_dict`` as written; ``axes``: the swept fields and their
     values; ``mode``: ``"grid"`` (Cartesian product) or ``"zip"``; ``max_points``:
-    the point limit; ``points``: every point (its index, changes, validated scene
-    and id); ``out_dir``: the output folder; ``plots``, ``point_csv``,
-    ``point_plots``: what is drawn and written; ``format``, ``dpi``: of the
-    sweep's figures; ``source``: the file it came from; ``kind`` is ``"sweep"``.
+    the point limit; ``points``: every point, built and validated when asked
+    for (:class:`Points`); ``out_dir``: the output folder; ``plots``,
+    ``point_csv``, ``point_plots``: what is drawn and written; ``format``,
+    ``dpi``: of the sweep's figures; ``source``: the file it came from; ``kind``
+    is ``"sweep"``.
     """
 
     name: str
@@ -106,7 +184,7 @@ class SweepScene:
     plots: bool
     point_csv: bool
     point_plots: bool
-    points: tuple[Point, ...] = field(compare=False)
+    points: Points = field(compare=False)
     source: str = field(default="<dict>", compare=False)
     kind: str = "sweep"
     #: the sweep's figures: format (png, svg, pdf) and PNG resolution [dpi], as a scene's [output]
@@ -137,10 +215,11 @@ class SweepScene:
 
 
 def point_id(scene: Scene) -> str:
-    """12 hex digits identifying a point by its physics and numerics (its validated
-    scene without the name, description and output settings)."""
+    """12 hex digits identifying a point by what decides its result folder: its
+    validated scene without the name, the description and the output folder
+    (the physics, the numerics and which files the point writes)."""
     d = scene.to_dict()
-    d.pop("output", None)
+    d["output"].pop("dir", None)
     d["scene"] = {"kind": d["scene"]["kind"]}
     text = json.dumps(d, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:12]
@@ -157,12 +236,13 @@ def load_sweep(path, changes: dict | None = None, max_points: int | None = None)
         Dotted fields (the command line's ``--set``): of the sweep's own sections
         (``sweep.mode``, ``output.dir``) or, for any other section, of the base scene.
     max_points : int, optional
-        The point limit instead of the file's ``sweep.max_points``.
+        The point limit instead of the file's ``sweep.max_points``
+        (1 to :data:`POINTS_CEILING`).
 
     Returns
     -------
     SweepScene
-        The validated sweep, every point's scene validated.
+        The validated sweep (its points are validated one by one when asked for).
 
     Raises
     ------
@@ -204,15 +284,14 @@ def sweep_from_dict(d: dict, source: str = "<dict>", base_dir: Path | None = Non
         s.fail_missing_section('a sweep needs base = "scene.toml" and at least one [[sweep.axis]]')
     s.check_keys(_SWEEP_KEYS)
     mode = s.choice("mode", MODES, "sweep mode", default="grid")
-    limit = s.integer("max_points", "point limit max_points", 1, 10 ** 7, default=MAX_POINTS)
+    limit = s.integer("max_points", "point limit max_points", 1, POINTS_CEILING, default=MAX_POINTS)
     if max_points is not None:
-        limit = int(max_points)
-    base_dict, base_source = _base(s, base_dir, source)
-    if base_changes:
-        base_source = f"{base_source} with --set {', '.join(f'{k}={format_value(v)}' for k, v in base_changes.items())}"
-        base_dict = apply_changes(base_dict, base_changes, base_source)
-    base = scene_from_dict(base_dict, source=base_source, check_output=False)
-    axes = _axes(s, base)
+        if isinstance(max_points, bool) or not isinstance(max_points, int) or not 1 <= max_points <= POINTS_CEILING:
+            raise SceneError(f"is out of range: the point limit must be an integer from 1 to {POINTS_CEILING}",
+                             field="max_points", source=f"{source} (max_points given)", value=max_points)
+        limit = max_points
+    specs = _axis_specs(s)
+    _check_count(s, specs, mode, limit)
     o = _Section("output", d, source)
     o.check_keys(_OUTPUT_KEYS)
     raw_dir = o.string("dir", default=None)
@@ -221,13 +300,23 @@ def sweep_from_dict(d: dict, source: str = "<dict>", base_dir: Path | None = Non
     why = path_problem(out_dir)
     if why:
         o.fail("dir", why, str(out_dir))
-    points = _points(s, base, base_dict, axes, mode, limit, source)
     plots, point_csv, point_plots = (o.boolean("plots", default=True), o.boolean("point_csv", default=False),
                                      o.boolean("point_plots", default=False))
     fmt = o.choice("format", FORMATS, "figure format", default=DEFAULT_FORMAT)
     dpi = o.integer("dpi", "PNG resolution dpi [dots per inch]", MIN_DPI, MAX_DPI, default=DEFAULT_DPI)
-    return SweepScene(name, head.string("description", default=""), base, base_dict, tuple(axes), mode, limit,
-                      out_dir, plots, point_csv, point_plots, tuple(points), source, format=fmt, dpi=dpi)
+    base_dict, base_source = _base(s, base_dir, source)
+    if base_changes:
+        base_source = f"{base_source} with --set {', '.join(f'{k}={format_value(v)}' for k, v in base_changes.items())}"
+        base_dict = apply_changes(base_dict, base_changes, base_source)
+    base = scene_from_dict(base_dict, source=base_source, check_output=False)
+    point_base = apply_changes(base_dict, {"output.csv": point_csv or base.kind != "time",
+                                           "output.plots": point_plots})
+    axes = tuple(Axis(name, tuple(values)) for name, values in ((a.table["field"], _axis_values(a))
+                                                               for a, _ in specs))
+    _check_values(s, point_base, axes, mode, source)
+    return SweepScene(name, head.string("description", default=""), base, base_dict, axes, mode, limit,
+                      out_dir, plots, point_csv, point_plots, Points(point_base, axes, mode, source), source,
+                      format=fmt, dpi=dpi)
 
 
 def _base(s: _Section, base_dir: Path | None, source: str) -> tuple[dict, str]:
@@ -250,13 +339,14 @@ def _base(s: _Section, base_dir: Path | None, source: str) -> tuple[dict, str]:
     return d, str(path)
 
 
-def _axes(s: _Section, base: Scene) -> list[Axis]:
+def _axis_specs(s: _Section) -> list[tuple[_Section, int]]:
+    """Every ``[[sweep.axis]]`` checked for its form, with its number of values (no value made yet)."""
     raw = s.table.get("axis")
     if raw is None:
         s.fail("axis", "is missing: give at least one [[sweep.axis]] with field and values (or range)")
     if not isinstance(raw, list) or not raw or not all(isinstance(a, dict) for a in raw):
         s.fail("axis", "must be one or more [[sweep.axis]] tables", raw)
-    axes, seen = [], set()
+    specs, seen = [], set()
     for i, table in enumerate(raw):
         a = _Section.of_table(f"sweep.axis[{i}]", table, s.source)
         a.check_keys(_AXIS_KEYS)
@@ -271,31 +361,54 @@ def _axes(s: _Section, base: Scene) -> list[Axis]:
         if len(given) != 1:
             a.fail("values", "and range: give exactly one of values = [...] or range = {start, stop, num}"
                    if given else "is missing: give values = [...] or range = {start, stop, num}")
-        values = _values(a) if given[0] == "values" else _range(a)
-        axes.append(Axis(name, tuple(values)))
-    return axes
+        specs.append((a, _values_count(a) if given[0] == "values" else _range_count(a)))
+    return specs
 
 
-def _values(a: _Section) -> list:
+def _check_count(s: _Section, specs: list[tuple[_Section, int]], mode: str, limit: int) -> None:
+    """The point count, from the axes' lengths alone, within ``limit``."""
+    lengths = [n for _, n in specs]
+    if mode == "zip" and len(set(lengths)) > 1:
+        s.fail("mode", f"is \"zip\" but the axes have {', '.join(str(n) for n in lengths)} values: "
+               "zipped axes need equal lengths (or use mode = \"grid\")", mode)
+    count = lengths[0] if mode == "zip" else math.prod(lengths)
+    if count > limit:
+        raise_to = ("raise sweep.max_points (or give --max-points) if you mean it" if limit < POINTS_CEILING
+                    else f"{POINTS_CEILING} is the most any sweep may have")
+        s.fail("axis", f"makes {count} points, more than the limit of {limit}: {raise_to}")
+
+
+def _values_count(a: _Section) -> int:
     v = a.table["values"]
     if not isinstance(v, list):
         a.fail("values", f"has the wrong type: expected a list [...], got {_type_name(v)}", v)
     if not v:
         a.fail("values", "is empty: an axis needs at least one value", v)
-    return list(v)
+    return len(v)
 
 
-def _range(a: _Section) -> list[float]:
-    r = _Section.of_table(f"{a.name}.range", a.table["range"] if isinstance(a.table["range"], dict) else {},
-                          a.source)
+def _range_section(a: _Section) -> _Section:
     if not isinstance(a.table["range"], dict):
         a.fail("range", "must be a table {start = ..., stop = ..., num = ...}", a.table["range"])
+    r = _Section.of_table(f"{a.name}.range", a.table["range"], a.source)
     r.check_keys(_RANGE_KEYS)
+    return r
+
+
+def _range_count(a: _Section) -> int:
+    return _range_section(a).integer("num", "number of values num", 1, MAX_RANGE_VALUES)
+
+
+def _axis_values(a: _Section) -> list:
+    """The values of an axis whose form :func:`_axis_specs` checked."""
+    if "values" in a.table:
+        return list(a.table["values"])
+    r = _range_section(a)
     log = r.boolean("log", default=False)
     allowed = _Range(0.0, lo_open=True) if log else _Range()
     start = r.number("start", "range start" + (" (log: > 0)" if log else ""), allowed)
     stop = r.number("stop", "range stop" + (" (log: > 0)" if log else ""), allowed)
-    num = r.integer("num", "number of values num", 1, 10 ** 6)
+    num = r.integer("num", "number of values num", 1, MAX_RANGE_VALUES)
     if num == 1:
         return [start]
     if log:
@@ -313,49 +426,33 @@ def _as_field_value(base_dict: dict, name: str, value):
     return value
 
 
-def _points(s: _Section, base: Scene, base_dict: dict, axes: list[Axis], mode: str, limit: int,
-            source: str) -> list[Point]:
-    # each value alone first, so that a bad one is named by its axis
+def _check_values(s: _Section, point_base: dict, axes: tuple[Axis, ...], mode: str, source: str) -> None:
+    """Every value of every axis alone (named by its axis when rejected), and no two points the
+    same scene: a grid axis holds no two values that give one scene, zipped points no two equal tuples."""
+    ids = []
     for i, ax in enumerate(axes):
+        seen: dict[str, int] = {}
         for k, v in enumerate(ax.values):
             try:
-                scene_from_dict(apply_changes(base_dict, {ax.field: _as_field_value(base_dict, ax.field, v)}),
-                                source=source, check_output=False)
+                scene = scene_from_dict(apply_changes(point_base, {ax.field: _as_field_value(point_base, ax.field, v)}),
+                                        source=source, check_output=False)
             except SceneError as e:
                 raise SceneError(f"is rejected by {ax.field}: {_inner(e)}", field=f"sweep.axis[{i}].values[{k}]",
                                  source=source, value=v) from None
+            pid = point_id(scene)
+            if mode == "grid" and pid in seen:
+                s.fail("axis", f"gives the same scene twice ({ax.field} values {seen[pid]} and {k}, "
+                       f"{format_value(v)}): every point must differ")
+            seen.setdefault(pid, k)
+            ids.append(pid)
     if mode == "zip":
-        n = {len(a.values) for a in axes}
-        if len(n) > 1:
-            s.fail("mode", f"is \"zip\" but the axes have {', '.join(str(len(a.values)) for a in axes)} values: "
-                   "zipped axes need equal lengths (or use mode = \"grid\")", mode)
-        combos = list(zip(*(a.values for a in axes)))
-    else:
-        count = math.prod(len(a.values) for a in axes)
-        if count > limit:
-            s.fail("axis", f"makes {count} points, more than the limit of {limit}: raise sweep.max_points "
-                   "(or give --max-points) if you mean it")
-        combos = list(itertools.product(*(a.values for a in axes)))
-    if len(combos) > limit:
-        s.fail("axis", f"makes {len(combos)} points, more than the limit of {limit}: raise sweep.max_points "
-               "(or give --max-points) if you mean it")
-    points, ids = [], {}
-    for index, combo in enumerate(combos):
-        changes = {a.field: _as_field_value(base_dict, a.field, v) for a, v in zip(axes, combo)}
-        try:
-            scene = scene_from_dict(apply_changes(base_dict, changes), source=source, check_output=False)
-        except SceneError as e:
-            where = ", ".join(f"{k} = {format_value(v)}" for k, v in changes.items())
-            raise SceneError(f"(point {index}: {where}) is rejected: {_inner(e)}", field="sweep.axis",
-                             source=source) from None
-        pid = point_id(scene)
-        if pid in ids:
-            where = ", ".join(f"{k} = {format_value(v)}" for k, v in changes.items())
-            s.fail("axis", f"gives the same scene twice (points {ids[pid]} and {index}, {where}): every point "
-                   "must differ")
-        ids[pid] = index
-        points.append(Point(index, changes, scene, pid))
-    return points
+        n = len(axes[0].values)
+        first: dict[tuple, int] = {}
+        for index, key in enumerate(zip(*(ids[j * n:(j + 1) * n] for j in range(len(axes))))):
+            if key in first:
+                s.fail("axis", f"gives the same scene twice (points {first[key]} and {index}): every point "
+                       "must differ")
+            first[key] = index
 
 
 def _inner(e: SceneError) -> str:

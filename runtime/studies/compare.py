@@ -204,7 +204,23 @@ class Comparison:
         """``summary.json`` (the runs and their differences, how it was made), the
         scenes (``scene_<k>_<name>.toml``, each reproducing its run) and
         ``tip.<fmt>`` (the overlay, and the differences to the first run), as one
-        set; format and dpi from the first scene's [output].  Returns the names."""
+        set; format and dpi from the first scene's [output].  Returns the names.
+
+        Parameters
+        ----------
+        out_dir : str or path-like
+            The output folder.
+        title : str, optional
+            Title of the figure (default: none).
+        stop : StopFlag, optional
+            Set by a stop signal while the files are written (default: a new
+            one); after a signal the figure is not drawn.
+
+        Returns
+        -------
+        list of str
+            The names of the files written, in ``out_dir``.
+        """
         from ..plots.figures import figure_bytes
         from ..io.outdir import ResultDir
         from ..io.provenance import provenance

@@ -3,93 +3,158 @@
 ``sweep(sweep_scene, client=None) -> SweepResult`` runs the points of a
 :class:`runtime.scene.sweep.SweepScene` on a ``dask.distributed`` cluster:
 the given ``client``'s, or a local cluster of ``workers`` processes (default:
-one per usable core) started for the sweep and closed after it.  There is one
-execution path; a single machine is a local cluster.
+one per usable core, never more) started for the sweep when the first point
+needs computing and closed after it.  There is one execution path; a single
+machine is a local cluster.
 
 Output folder (``--out`` or the sweep's ``output.dir``)::
 
-    scene.toml          the sweep, self-contained (the base scene inline)
-    points.csv          one row per point: the axes by their dotted field names, status,
-                        message, then the point's figures (pandas.read_csv reads it as is)
-    summary.json        what was swept, how many points ended how, provenance
+    summary.json        written first (it claims the folder), then at the end: what was swept,
+                        how many points ended how, the figures, provenance
+    scene.toml          the sweep, self-contained (the base scene inline, output.dir = this folder):
+                        `rotplate sweep DIR/scene.toml` resumes it
+    points.csv          one row per point reached, in point order: the axes by their dotted field
+                        names, status, message, then the point's figures (pandas.read_csv reads it)
     points/<id>/        each point's full result (its own scene.toml, summary.json, ...),
-                        <id> a hash of the point's validated scene
-    *.png               the sweep's pictures (runtime.plots.sweep)
+                        <id> a hash of the point's validated scene, its output settings included
+    *.png               the sweep's pictures (runtime.plots.sweep), when every point has a result
 
-Nothing is recomputed and nothing is lost: a point's folder is written (as
-one set) when its result arrives; a rerun computes only the points without a
-folder and gives the same table; a point whose worker dies is retried once
-(a local cluster's scheduler allows one failure), then recorded as
-``failed`` with the reason while the other points complete.  A diverged point
-is a result like any other.  Kernels are compiled once per variant and
-machine (the kernel cache and its lock are shared by the workers).
+The folder is appended to point by point, not swapped in whole: a sweep may
+run for days and a ``kill -9`` must not lose the points it finished.  Each
+file is written atomically (each point folder as one set, ``ResultDir``;
+each top-level file by replacement), and the folder is owned: it is written
+only when it is new, empty or an earlier sweep's (its ``summary.json`` says
+``kind = "sweep"`` and it holds nothing else than the entries above), while
+the sweep holds the folder's lock, the one a ``rotplate run`` takes to swap a
+result in (:mod:`runtime.io.outdir`).  Old figures are removed when a run
+starts, and point folders of other points when the sweep completes.
+
+Points are built, validated and submitted lazily, a bounded window of them
+in flight, so memory does not grow with the sweep's size; a point found on
+disk is not recomputed.  A point whose worker dies is retried once (the
+scheduler allows one failure), then recorded as ``failed``; a point whose
+values the scene rejects together is ``rejected``; the other points go on.
+A lost scheduler ends the sweep with :class:`ClusterError` after saving
+what was computed.
+
+The local cluster is a scheduler in this process and ``python -m dask
+worker`` processes in a session of their own: they never re-run the
+caller's main module (so a script without a ``__main__`` guard, ``python
+-c`` and a notebook work alike), the terminal's Ctrl-C reaches this process
+alone, which stops them, and their log goes to a temporary file, not the
+terminal.
 """
 from __future__ import annotations
 
+import contextlib
+import csv
 import math
+import os
+import pickle
+import re
 import shutil
+import signal
+import subprocess
+import sys
+import tempfile
 import time
-from dataclasses import dataclass, field
+from concurrent.futures import CancelledError
+from dataclasses import dataclass, field, replace
+from functools import cached_property
 from pathlib import Path
 
-from ..io.files import write_bytes, write_text
-from ..io.locks import FileLockTimeout, locked
-from ..io.outdir import OutputError, ResultDir, path_problem
+from ..io.files import atomic_path, write_bytes, write_text
 from ..io.jsonfile import dumps
+from ..io.locks import FileLockTimeout, locked
+from ..io.outdir import MARKER, OutputError, ResultDir, output_problem
+from ..plumbing.errors import SceneError, UsageError
 from ..plumbing.signals import StopFlag, stop_requests
+from ..plumbing.threads import usable_cores
 from ..scene.sweep import Point, SweepScene, load_sweep
 
-__all__ = ["sweep", "SweepResult", "TIME_FIGURES", "POINT_STATUSES"]
+__all__ = ["sweep", "SweepResult", "ClusterError", "sweep_folder_problem", "scheduler_address_problem",
+           "dashboard_address_problem", "connect_scheduler", "usable_workers", "TIME_FIGURES", "POINT_STATUSES",
+           "DASHBOARD_ADDRESS", "CLUSTER_EXIT_STATUS"]
 
 #: Figures of a time-domain point in points.csv (then the checks' residuals).
 TIME_FIGURES = ("peak_tip_deflection", "peak_tip_time", "t_stop", "rhs_evaluations", "steps", "wall_time")
 CHECKS = ("power_balance", "energy_drift", "momentum_drift", "model_error", "mode_truncation")
 #: Statuses of a sweep row: a run's own status, or what happened to the point.
-POINT_STATUSES = ("ok", "invalid", "diverged", "failed", "stopped", "interrupted", "pending")
+POINT_STATUSES = ("ok", "invalid", "diverged", "failed", "stopped", "interrupted", "rejected", "pending")
+#: Where a local cluster's dashboard listens: this machine only, a free port.
+DASHBOARD_ADDRESS = "127.0.0.1:0"
+#: Exit status of a sweep whose Dask cluster was lost or could not start (sysexits' EX_UNAVAILABLE).
+CLUSTER_EXIT_STATUS = 69
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+#: Points in flight per worker thread (and at least MIN_WINDOW): enough to keep every worker busy.
+WINDOW_PER_THREAD, MIN_WINDOW = 4, 16
+#: Finished rows that may wait for an earlier point still running before no further point is submitted.
+BACKLOG = 10_000
+#: Seconds between two tables for a reader, at least (and at least 20 times what writing one took).
+TABLE_EVERY = 2.0
+#: Seconds the local workers get to start, and to stop before they are killed.
+WORKER_START, WORKER_STOP = 120.0, 5.0
+#: The sweep's own top-level files (with points/ and the figures summary.json lists).
+OWN_FILES = ("summary.json", "scene.toml", "points.csv")
+_ADDRESS = re.compile(r"(?P<host>\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(?P<port>[0-9]{1,5})")
+
+
+class ClusterError(RuntimeError):
+    """The Dask cluster could not be reached or started, or was lost during the
+    sweep (what was computed is saved); one line.  ``exit_status``: 69."""
+
+    exit_status = CLUSTER_EXIT_STATUS
 
 
 @dataclass
 class SweepResult:
-    """All rows of a sweep (point order) and where its files are.
+    """What a sweep did and where its files are.
 
-    sweep: the validated sweep; ``rows``: one dict per point (the columns of
-    points.csv); ``out_dir``: the output folder; status: ``complete`` (every
-    point has a result), ``incomplete`` (some failed) or ``interrupted``;
-    stop_signal: the signal that interrupted the driver, if any; ``computed``:
-    the points computed by this call (the others were on disk); ``dashboard``:
-    the Dask dashboard's address while it ran (None without one); ``notes``."""
+    sweep: the validated sweep; ``out_dir``: the output folder; status:
+    ``complete`` (every point has a result), ``incomplete`` (some failed, were
+    rejected or were not reached) or ``interrupted``; stop_signal: the signal
+    that interrupted the driver, if any; ``computed``: the points computed by
+    this call; ``done_before``: those found on disk; ``listed``: the rows of
+    points.csv; ``counts``: rows per status; ``figures``: the pictures
+    written; ``dashboard``: the Dask dashboard's address while it ran (None
+    without one); ``notes``: one-line remarks.  :attr:`rows` and
+    :meth:`to_dataframe` read points.csv."""
 
     sweep: SweepScene
-    rows: list[dict]
     out_dir: Path
     status: str = "complete"
     stop_signal: int | None = None
     computed: int = 0
+    done_before: int = 0
+    listed: int = 0
+    counts: dict = field(default_factory=dict)
+    figures: list = field(default_factory=list)
     dashboard: str | None = None
     notes: list = field(default_factory=list)
 
     def to_dataframe(self):
-        """``pandas.DataFrame`` of :attr:`rows` (the content of points.csv)."""
+        """``pandas.DataFrame`` of points.csv (one row per point reached, in point order)."""
         import pandas as pd
-        return pd.DataFrame(self.rows, columns=_columns(self.sweep, self.rows))
+        return pd.read_csv(self.out_dir / "points.csv")
+
+    @cached_property
+    def rows(self) -> list[dict]:
+        """The rows of points.csv as dicts (column name to value)."""
+        return self.to_dataframe().to_dict("records")
 
     def to_xarray(self):
         """``xarray.Dataset`` with one dimension per axis (grid; a zip sweep has one
-        dimension ``point`` with the axes as coordinates) and the figures as variables."""
+        dimension ``point`` with the axes as coordinates) and the figures as variables
+        (NaN where a point was not reached)."""
         import numpy as np
         import xarray as xr
         sw = self.sweep
-        df = self.to_dataframe()
         names = [a.field for a in sw.axes]
-        data = {}
-        for col in df.columns:
-            if col in names:
-                continue
-            values = df[col].to_numpy()
-            data[col] = values.reshape(sw.shape) if sw.mode == "grid" else values
+        df = self.to_dataframe().set_index("point").reindex(range(len(sw.points)))
+        data = {c: df[c].to_numpy() for c in df.columns if c not in names}
         if sw.mode == "grid":
             coords = {a.field: list(a.values) for a in sw.axes}
-            return xr.Dataset({k: (names, v) for k, v in data.items()}, coords=coords,
+            return xr.Dataset({k: (names, v.reshape(sw.shape)) for k, v in data.items()}, coords=coords,
                               attrs={"title": f"rotplate sweep {sw.name}", "mode": "grid"})
         coords = {a.field: ("point", list(a.values)) for a in sw.axes}
         coords["point"] = np.arange(len(df))
@@ -97,29 +162,43 @@ class SweepResult:
                           attrs={"title": f"rotplate sweep {sw.name}", "mode": "zip"})
 
     def point_dir(self, index: int) -> Path:
-        return self.out_dir / "points" / self.rows[index]["id"]
+        """The result folder of point ``index``.
+
+        Parameters
+        ----------
+        index : int
+            0-based point number (the ``point`` column of points.csv).
+
+        Returns
+        -------
+        Path
+            ``<out_dir>/points/<point id>``.
+        """
+        return self.out_dir / "points" / self.sweep.points[index].id
 
 
 # ---------------------------------------------------------------------------
 # the work of one point (runs on a Dask worker)
 
 
-def _compute_point(scene_dict: dict, point_csv: bool, point_plots: bool, command: str) -> dict:
-    """Validate and run one point; return its files (as bytes), its row and timing."""
+def _compute_point(scene_dict: dict, command: str) -> dict:
+    """Validate and run one point; return its files (as bytes, the point's own output
+    settings) and its row."""
     from ..plumbing.threads import limit_blas_threads
     limit_blas_threads()
     from ..scene.scene import scene_from_dict
     scene = scene_from_dict(scene_dict, check_output=False)
+    o = scene.output
     if scene.kind == "time":
         from ..transient.output import result_files
         from ..transient.simulate import simulate
         res = simulate(scene, command=command)
-        return {"files": result_files(res, csv=point_csv, plots=point_plots, netcdf=scene.output.netcdf),
+        return {"files": result_files(res, csv=o.csv, plots=o.plots, netcdf=o.netcdf),
                 "row": _time_row(res.summary(), res.timing())}
     from ..vibration.modal import modal
     from ..vibration.output import modal_files
     res = modal(scene)
-    return {"files": modal_files(res, plots=point_plots, csv=True), "row": _modal_row(res)}
+    return {"files": modal_files(res, plots=o.plots, csv=True), "row": _modal_row(res)}
 
 
 def _time_row(summary: dict, timing: dict) -> dict:
@@ -129,6 +208,11 @@ def _time_row(summary: dict, timing: dict) -> dict:
     for c in CHECKS:
         row[c] = summary["checks"].get(c, {}).get("value", math.nan)
     return row
+
+
+def _event_list(events) -> str:
+    return "; ".join(f"{a}-{b} {kind}{' crossing' if crossing else ''} at gamma {gamma:.4g}"
+                     for (a, b), kind, crossing, gamma in events)
 
 
 def _modal_row(res) -> dict:
@@ -143,8 +227,7 @@ def _modal_row(res) -> dict:
     for k, p in enumerate(res.parity_sorted[-1]):
         row[f"parity_{k + 1}"] = int(p)
     row["events"] = len(res.events)
-    row["event_list"] = "; ".join(f"{e.modes[0]}-{e.modes[1]} {e.kind}{' crossing' if e.crossing else ''} "
-                                  f"at gamma {e.gamma:.4g}" for e in res.events)
+    row["event_list"] = _event_list((e.modes, e.kind, e.crossing, e.gamma) for e in res.events)
     return row
 
 
@@ -173,8 +256,7 @@ def _row_from_disk(point_dir: Path, kind: str) -> dict | None:
     for k in range(1, n + 1):
         row[f"parity_{k}"] = int(last[f"parity_{k}"])
     row["events"] = len(events["events"])
-    row["event_list"] = "; ".join(f"{e['modes'][0]}-{e['modes'][1]} {e['kind']}{' crossing' if e['crossing'] else ''} "
-                                  f"at gamma {e['gamma']:.4g}" for e in events["events"])
+    row["event_list"] = _event_list((e["modes"], e["kind"], e["crossing"], e["gamma"]) for e in events["events"])
     return row
 
 
@@ -186,65 +268,374 @@ def _axis_value(v):
     return v[0] if isinstance(v, list) and len(v) == 1 else v
 
 
-def _row(point: Point, body: dict) -> dict:
-    row = {f: _axis_value(v) for f, v in point.changes.items()}
+def _row(index: int, changes: dict, pid: str, body: dict) -> dict:
+    row = {f: _axis_value(v) for f, v in changes.items()}
     row.update(body)
-    row.update(point=point.index, id=point.id)
+    row.update(point=index, id=pid)
     return row
 
 
-def _columns(sw: SweepScene, rows: list[dict]) -> list[str]:
-    axes = [a.field for a in sw.axes]
-    rest = []
-    for r in rows:
-        for k in r:
-            if k not in axes and k not in rest and k not in ("status", "message", "point", "id"):
-                rest.append(k)
-    return axes + ["status", "message"] + rest + ["point", "id"]
-
-
-def _csv(sw: SweepScene, rows: list[dict]) -> str:
-    import csv
-    import io
-    buf = io.StringIO()
-    cols = _columns(sw, rows)
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(cols)
-    for r in rows:
-        w.writerow(["" if r.get(c) is None else (repr(r[c]) if isinstance(r.get(c), float) else r.get(c, ""))
-                    for c in cols])
-    return buf.getvalue()
-
-
 def _pending(point: Point) -> dict:
-    return _row(point, {"status": "pending", "message": "not computed yet"})
+    return _row(point.index, point.changes, point.id, {"status": "pending", "message": "not computed yet"})
+
+
+def _cell(v):
+    return "" if v is None else (repr(v) if isinstance(v, float) else v)
+
+
+class _Table:
+    """points.csv in point order, from rows that arrive in any order.
+
+    Rows that arrive in order go to an anonymous temporary file; the others
+    wait in memory for the earlier points (the driver bounds how many).
+    Memory: those rows and the column names.
+    """
+
+    def __init__(self, axes: list[str]):
+        self.axes = axes
+        self.rest: list[str] = []            # the figures' columns, first seen in point order
+        self.journal = tempfile.TemporaryFile()
+        self.waiting: dict[int, dict] = {}
+        self.next = 0                        # the index of the next row in order
+        self.counts = {s: 0 for s in POINT_STATUSES}
+
+    def add(self, index: int, row: dict) -> None:
+        self.waiting[index] = row
+        while self.next in self.waiting:
+            r = self.waiting.pop(self.next)
+            pickle.dump(r, self.journal)
+            self._see(r)
+            self.counts[r["status"]] = self.counts.get(r["status"], 0) + 1
+            self.next += 1
+
+    def _see(self, row: dict) -> None:
+        for k in row:
+            if k not in self.axes and k not in self.rest and k not in ("status", "message", "point", "id"):
+                self.rest.append(k)
+
+    def _rows(self, extra: dict[int, dict]):
+        end = self.journal.tell()
+        self.journal.seek(0)
+        try:
+            while self.journal.tell() < end:
+                yield pickle.load(self.journal)
+        finally:
+            self.journal.seek(end)
+        tail = {**self.waiting, **extra}
+        for i in sorted(tail):
+            yield tail[i]
+
+    def write(self, path: Path, extra: dict[int, dict] | None = None, ids: set | None = None) -> int:
+        """Write the table (with ``extra`` rows: the points in flight) atomically; the
+        number of rows.  ``ids`` receives the point ids."""
+        extra = extra or {}
+        for r in (*self.waiting.values(), *extra.values()):
+            self._see(r)
+        cols = self.axes + ["status", "message"] + self.rest + ["point", "id"]
+        n = 0
+        with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+            w = csv.writer(f, lineterminator="\n")
+            w.writerow(cols)
+            for r in self._rows(extra):
+                w.writerow([_cell(r.get(c)) for c in cols])
+                n += 1
+                if ids is not None and r["id"]:
+                    ids.add(r["id"])
+        return n
+
+    def close(self) -> None:
+        self.journal.close()
+
+
+# ---------------------------------------------------------------------------
+# the output folder
+
+
+def _summary_of(folder: Path) -> dict | None:
+    import json
+    try:
+        data = json.loads((folder / MARKER).read_text())
+    except (OSError, ValueError):
+        return None
+    return data if isinstance(data, dict) else None
+
+
+def _own_entry(name: str, figures) -> bool:
+    """Whether an entry of a sweep folder is one a sweep writes (its temporary files included)."""
+    if name in OWN_FILES or name == "points" or name in figures:
+        return True
+    return _own_temporary(name, figures)
+
+
+def _own_temporary(name: str, figures) -> bool:
+    """A temporary file of an atomic write of one of the sweep's files (``.points.csv.XXXX.csv``)."""
+    return name.startswith(".") and any(name.startswith(f".{own}.") for own in (*OWN_FILES, *figures))
+
+
+def sweep_folder_problem(path) -> str | None:
+    """Why ``path`` cannot hold a sweep's results, else None.
+
+    Accepted: a folder that can be created, an empty folder, or an earlier
+    sweep's folder (its ``summary.json`` says ``"kind": "sweep"`` and it holds
+    only what a sweep writes).  Refused: a folder of other files, a ``rotplate
+    run`` or ``modes`` result, an earlier sweep's folder to which other files
+    were added (creates nothing).
+    """
+    why = output_problem(path)
+    if why:
+        return why
+    folder = Path(os.path.abspath(os.fspath(path)))
+    if not folder.is_dir() or not any(folder.iterdir()):
+        return None
+    summary = _summary_of(folder)
+    if summary is None or summary.get("kind") != "sweep":
+        return ("holds a result that is not a sweep's (a `rotplate run` or `modes` result, or an unreadable "
+                "summary.json): choose a new or empty folder, or an earlier sweep's")
+    figures = summary.get("figures") or []
+    foreign = sorted(e.name for e in folder.iterdir() if not _own_entry(e.name, figures))
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (", ..." if len(foreign) > 3 else "")
+        return (f"is an earlier sweep's folder but holds {len(foreign)} entr{'y' if len(foreign) == 1 else 'ies'} "
+                f"that rotplate did not write ({shown}): move them out, or choose a new or empty folder")
+    return None
+
+
+def _save_text(path: Path, text: str) -> None:
+    try:
+        write_text(path, text)
+    except OSError as e:
+        raise OutputError(f"cannot write {path}: {e.strerror or e}; the points saved so far are kept") from None
+
+
+# ---------------------------------------------------------------------------
+# the cluster
+
+
+def usable_workers(asked: int | None) -> tuple[int, str | None]:
+    """Worker processes for a local cluster: ``asked`` (default: the usable cores), at most
+    the usable cores; and a one-line note when fewer than asked are started."""
+    cores = usable_cores()
+    if asked is None:
+        return cores, None
+    if asked <= cores:
+        return max(1, int(asked)), None
+    return cores, (f"note: {asked} worker processes asked for, but this machine runs {cores} at a time "
+                   f"(usable cores): starting {cores}")
+
+
+def scheduler_address_problem(address: str) -> str | None:
+    """Why ``address`` is not a Dask scheduler address (``tcp://HOST:PORT``, ``tls://``,
+    ``ws://``, ``wss://`` or ``HOST:PORT``), else None; checks the form only."""
+    text = str(address).strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme not in SCHEDULER_SCHEMES:
+        return (f"has the scheme {scheme!r}: a Dask scheduler address starts with "
+                f"{', '.join(s + '://' for s in SCHEDULER_SCHEMES)} (or is HOST:PORT)")
+    m = _ADDRESS.fullmatch(rest)
+    if not m:
+        return "is not a Dask scheduler address: expected tcp://HOST:PORT, e.g. tcp://10.0.0.5:8786"
+    if not 1 <= int(m["port"]) <= 65535:
+        return f"has the port {int(m['port'])}: a port is 1 to 65535"
+    return None
+
+
+def dashboard_address_problem(address: str) -> str | None:
+    """Why ``address`` is not where a dashboard can listen (``HOST:PORT``, ``:PORT``; port 0:
+    a free one), else None."""
+    m = re.fullmatch(r"(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]*):([0-9]{1,5})", str(address).strip())
+    if not m or int(m[2]) > 65535:
+        return "is not a dashboard address: expected HOST:PORT, e.g. 127.0.0.1:8787 (port 0: a free one)"
+    return None
+
+
+def connect_timeout() -> float:
+    """Seconds to connect to a scheduler and hear it answer: Dask's
+    ``distributed.comm.timeouts.connect`` (default 30 s)."""
+    import dask
+    from dask.utils import parse_timedelta
+    return float(parse_timedelta(dask.config.get("distributed.comm.timeouts.connect"), default="s"))
+
+
+def _identity(address: str, timeout: float) -> dict:
+    """The identity a Dask server at ``address`` gives, within ``timeout`` seconds for
+    connecting and answering (a server that is no Dask one never answers)."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def ask():
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    # its own thread and event loop: the caller may be inside one (a notebook)
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(1) as pool:
+        return pool.submit(asyncio.run, asyncio.wait_for(ask(), timeout)).result()
+
+
+def connect_scheduler(address: str):
+    """A ``distributed.Client`` of the scheduler at ``address`` and one-line notes
+    (e.g. version differences Dask warns of).
+
+    Raises
+    ------
+    ClusterError
+        The address is of the wrong form, nothing listens there, or no Dask
+        scheduler answers within :func:`connect_timeout` seconds.
+    """
+    import socket
+    import warnings
+    why = scheduler_address_problem(address)
+    if why:
+        raise ClusterError(why)
+    address = address.strip() if "://" in address else f"tcp://{address.strip()}"
+    host, port = _ADDRESS.fullmatch(address.partition("://")[2]).group("host", "port")
+    timeout = connect_timeout()
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout).close()
+    except OSError as e:
+        raise ClusterError(f"cannot connect ({e.strerror or e})") from None
+    try:
+        ident = _identity(address, timeout)
+    except (OSError, TimeoutError) as e:
+        raise ClusterError(f"cannot connect: no Dask scheduler answered within {timeout:g} s "
+                           f"({type(e).__name__}{': ' + ' '.join(str(e).split()) if str(e) else ''}); "
+                           "is it a Dask scheduler's address?") from None
+    if not isinstance(ident, dict) or ident.get("type") != "Scheduler":
+        what = ident.get("type") if isinstance(ident, dict) else None
+        raise ClusterError(f"cannot connect: the server there is {'a Dask ' + what if what else 'not Dask'}, "
+                           "not a Dask scheduler")
+    from distributed import Client
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        client = Client(address, timeout=timeout)
+    notes = [f"note: dask: {str(w.message).strip().splitlines()[0]}" for w in caught]
+    return client, notes
+
+
+def _worker_env() -> dict:
+    """The local workers' environment: this process's, with this rotplate importable first
+    when it runs from a source folder, and the workers' Dask settings."""
+    import site
+    env = dict(os.environ)
+    root = str(Path(__file__).resolve().parents[2])
+    if root not in {*site.getsitepackages(), site.getusersitepackages()}:
+        env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+    env.update({"DASK_DISTRIBUTED__WORKER__DAEMON": "False", "DASK_DISTRIBUTED__ADMIN__TICK__LIMIT": "10s"})
+    return env
+
+
+def _last_line(log) -> str:
+    log.seek(0)
+    lines = [ln.strip() for ln in log.read().decode(errors="replace").splitlines() if ln.strip()]
+    return lines[-1] if lines else "no output"
+
+
+def _wait_for_workers(client, n: int, proc, log, stop: StopFlag) -> None:
+    deadline = time.monotonic() + WORKER_START
+    while not stop:
+        try:
+            client.wait_for_workers(n, timeout=0.5)
+            return
+        except TimeoutError:
+            pass
+        if proc.poll() is not None:
+            raise ClusterError(f"the local Dask workers stopped while starting (exit status {proc.returncode}): "
+                               f"{_last_line(log)}")
+        if time.monotonic() > deadline:
+            raise ClusterError(f"the local Dask workers did not start within {WORKER_START:g} s: {_last_line(log)}")
+
+
+def _stop_workers(proc) -> None:
+    """Stop the worker processes' session: SIGTERM, then SIGKILL after WORKER_STOP seconds."""
+    if proc.poll() is not None:
+        return
+    with contextlib.suppress(ProcessLookupError):
+        os.killpg(proc.pid, signal.SIGTERM)
+    try:
+        proc.wait(WORKER_STOP)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+
+
+@dataclass
+class _Local:
+    """A running local cluster: the client, and the worker processes' leader."""
+
+    client: object
+    workers: subprocess.Popen
+
+    def check(self) -> None:
+        if self.workers.poll() is not None:
+            raise ClusterError(f"the local Dask workers stopped (exit status {self.workers.returncode})")
+
+
+@contextlib.contextmanager
+def _local_cluster(n: int, dashboard: str, stop: StopFlag):
+    """A scheduler in this process and ``n`` single-threaded workers (``python -m dask worker``,
+    in their own session); stopped and closed on leaving."""
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        cluster = LocalCluster(n_workers=0, host="127.0.0.1", scheduler_port=0, dashboard_address=dashboard,
+                               silence_logs=logging.CRITICAL)
+    client = Client(cluster)
+    log = tempfile.TemporaryFile()
+    proc = None
+    try:
+        # a session of their own: the terminal's Ctrl-C reaches this process alone, which stops them
+        proc = subprocess.Popen([sys.executable, "-m", "dask", "worker", cluster.scheduler_address,
+                                 "--nworkers", str(n), "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard",
+                                 "--death-timeout", "30"], env=_worker_env(), stdin=subprocess.DEVNULL,
+                                stdout=log, stderr=log, start_new_session=True)
+        _wait_for_workers(client, n, proc, log, stop)
+        yield _Local(client, proc)
+    finally:
+        if proc is not None:
+            _stop_workers(proc)
+        client.close(timeout=10)
+        cluster.close(timeout=10)
+        log.close()
+
+
+def _dashboard_link(client) -> str | None:
+    """The dashboard's address when it runs (bokeh present where the scheduler runs) and
+    answers from here; else None."""
+    import urllib.request
+
+    def served(dask_scheduler=None) -> bool:     # runs in the scheduler's process (sent by value)
+        try:
+            import distributed.dashboard.scheduler  # noqa: F401  (what the scheduler needs to serve it)
+        except ImportError:
+            return False
+        return True
+
+    link = getattr(client, "dashboard_link", None)
+    try:
+        if not link or not client.run_on_scheduler(served):
+            return None
+        with urllib.request.urlopen(link, timeout=2.0) as reply:
+            return link if reply.status == 200 else None
+    except Exception:           # no dashboard to show: the sweep goes on without the line
+        return None
 
 
 # ---------------------------------------------------------------------------
 # the driver
 
 
-def _local_client(workers: int | None):
-    import dask
-    from distributed import Client, LocalCluster
-
-    from ..plumbing.threads import usable_cores
-    n = int(workers or usable_cores())
-    try:
-        import bokeh  # noqa: F401  (the dashboard needs it)
-        dashboard = ":0"
-    except ImportError:
-        dashboard = None
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
-                          "distributed.worker.daemon": False,
-                          "distributed.admin.tick.limit": "10s"}):
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=dashboard,
-                               silence_logs=40)
-        return Client(cluster), cluster
-
-
-def sweep(sweep_scene, client=None, *, out=None, workers: int | None = None, progress: bool = False,
-          log=None, stop: StopFlag | None = None, command: str | None = None) -> SweepResult:
+def sweep(sweep_scene, client=None, *, out=None, workers: int | None = None, dashboard: str = DASHBOARD_ADDRESS,
+          progress: bool = False, log=None, stop: StopFlag | None = None, command: str | None = None) -> SweepResult:
     """Run a parameter study on Dask, each point saved when it finishes (module docstring).
 
     Parameters
@@ -253,12 +644,15 @@ def sweep(sweep_scene, client=None, *, out=None, workers: int | None = None, pro
         The validated sweep, or the path of a sweep file.
     client : distributed.Client, optional
         A Dask client to run on; None starts a local cluster of ``workers``
-        processes (only when there is work) and closes it afterwards.
+        processes (only when a point needs computing) and closes it afterwards.
     out : str or path-like, optional
         The output folder (default the sweep's ``output.dir``); a rerun into it
         computes only the missing points.
     workers : int, optional
-        Processes of the local cluster (default one per usable core).
+        Processes of the local cluster (default, and at most, the usable cores).
+    dashboard : str
+        Where the local cluster's dashboard listens, ``HOST:PORT`` (default
+        this machine only, a free port); shown only with ``bokeh`` installed.
     progress : bool
         A progress bar over points with an ETA (on a terminal).
     log : callable, optional
@@ -271,78 +665,286 @@ def sweep(sweep_scene, client=None, *, out=None, workers: int | None = None, pro
     Returns
     -------
     SweepResult
-        One row per point (status, figures); ``status`` is ``complete``,
-        ``incomplete`` (some points failed) or ``interrupted``.
+        What happened (status, counts) and where the table and points are.
+
+    Raises
+    ------
+    UsageError
+        The output folder is not a new, empty or earlier sweep's folder, or
+        ``dashboard`` is not an address (nothing is written).
+    OutputError
+        Another process holds the folder (``exit_status`` 75), or a file
+        could not be written (74).
+    ClusterError
+        The cluster could not start, or was lost (what was computed is saved).
     """
     sw = sweep_scene if isinstance(sweep_scene, SweepScene) else load_sweep(sweep_scene)
-    out = Path(out if out is not None else sw.out_dir).absolute()
-    say = log or (lambda *_: None)
-    why = path_problem(out)
+    out = Path(os.path.realpath(os.fspath(out if out is not None else sw.out_dir)))
+    why = dashboard_address_problem(dashboard)
     if why:
-        raise OutputError(f"cannot write the sweep to {out}: it {why}", exit_status=74)
-    out.mkdir(parents=True, exist_ok=True)
+        raise UsageError(f"dashboard = {dashboard!r} {why}")
+    why = sweep_folder_problem(out)
+    if why:
+        raise UsageError(f"cannot write the sweep to {out}: it {why}")
+    out.parent.mkdir(parents=True, exist_ok=True)
     try:
-        with locked(out.parent / f".{out.name}.sweep.lock", 0.0):
+        with locked(out.parent / f".{out.name}.lock", 0.0):     # the lock a result folder is swapped under
+            why = sweep_folder_problem(out)
+            if why:
+                raise UsageError(f"cannot write the sweep to {out}: it {why}")
             with stop_requests(stop) as stop:
-                return _run(sw, out, client, workers, progress, say, stop, command)
+                return _Driver(sw, out, client, workers, dashboard, progress, log, stop, command).run()
     except FileLockTimeout as e:
-        raise OutputError(f"another sweep is writing {out}: {e}", exit_status=75) from None
+        raise OutputError(f"another rotplate process is writing {out}: {e}", exit_status=75) from None
 
 
-def _run(sw: SweepScene, out: Path, client, workers, progress, say, stop: StopFlag, command) -> SweepResult:
-    from ..io.provenance import command_line, provenance
-    from .._version import __version__
-    command = command or command_line()
-    points_dir = out / "points"
-    points_dir.mkdir(exist_ok=True)
-    write_text(out / "scene.toml", sw.to_toml(header=f"sweep of rotplate {__version__}; "
-                                             "`rotplate sweep scene.toml` resumes or reproduces it"))
-    kind = sw.base.kind
-    rows: dict[int, dict] = {}
-    for p in sw.points:
-        r = _row_from_disk(points_dir / p.id, kind)
-        if r is not None:
-            rows[p.index] = _row(p, r)
-    todo = [p for p in sw.points if p.index not in rows]
-    result = SweepResult(sw, [], out)
-    say(f"sweep {sw.name}: {len(sw.points)} points ({len(rows)} done before, {len(todo)} to compute) -> {out}")
-    own_cluster = None
-    if todo and not stop:
-        if client is None:
-            client, own_cluster = _local_client(workers)
-        result.dashboard = getattr(client, "dashboard_link", None)
-        if result.dashboard:
-            say(f"dask dashboard: {result.dashboard}")
+class _Driver:
+    """One sweep into its folder: claim it, go through the points, write the table and summary."""
+
+    def __init__(self, sw: SweepScene, out: Path, client, workers, dashboard, progress, log, stop, command):
+        from ..io.provenance import command_line
+        self.sw, self.out, self.client, self.dashboard, self.stop = sw, out, client, dashboard, stop
+        self.workers, self.progress = workers, progress
+        self.say = log or (lambda *_: None)
+        self.command = command or command_line()
+        self.points_dir = out / "points"
+        self.table = _Table([a.field for a in sw.axes])
+        self.result = SweepResult(replace(sw, out_dir=out), out)
+        self.local: _Local | None = None
+        self.in_flight: dict = {}            # future -> Point
+        self.frontier = 0                    # points below it are settled or in flight
+        self.window = MIN_WINDOW
+        self.window_at = 0.0
+        self.table_at, self.table_cost = time.monotonic(), 0.0
+        self.lost: str | None = None
+        self.run_key = os.urandom(4).hex()   # keys of this run only: what is missing on disk is computed
+
+    # -- the folder -----------------------------------------------------------
+    def _summary(self, status: str) -> dict:
+        from ..io.provenance import provenance
+        r, sw = self.result, self.result.sweep
+        return {"scene": sw.name, "kind": "sweep", "status": status, "points": len(sw.points),
+                "listed": r.listed, "computed_now": r.computed, "done_before": r.done_before,
+                "statuses": dict(r.counts), "axes": [{"field": a.field, "values": list(a.values)} for a in sw.axes],
+                "mode": sw.mode, "figures": list(r.figures), "parameters": sw.to_dict(),
+                "rotplate": provenance(kernel=None, command=self.command)}
+
+    def _claim(self) -> None:
+        """Own the folder: drop what no longer matches (the old figures, temporary files of a writer
+        that was killed: this one holds the lock), then write summary.json before anything else."""
+        from .._version import __version__
+        self.out.mkdir(parents=True, exist_ok=True)
+        old = (_summary_of(self.out) or {}).get("figures") or []
+        for e in self.out.iterdir():
+            if e.name in old or _own_temporary(e.name, old):
+                e.unlink(missing_ok=True)
+        _save_text(self.out / MARKER, dumps(self._summary("incomplete")))
+        _save_text(self.out / "scene.toml", self.result.sweep.to_toml(
+            header=f"sweep of rotplate {__version__}; `rotplate sweep scene.toml` resumes or reproduces it"))
+        self.points_dir.mkdir(exist_ok=True)
+
+    # -- the points -------------------------------------------------------------
+    def run(self) -> SweepResult:
+        from ..plumbing.progress import progress_bar
+        n = len(self.sw.points)
+        self._claim()
+        self.say(f"sweep {self.sw.name}: {n} points -> {self.out}")
+        bar = progress_bar(n, self.progress, "point", delay=0.0)
         try:
-            _compute(sw, todo, rows, points_dir, client, progress, stop, command, result)
+            with contextlib.ExitStack() as stack:
+                if self.client is not None:
+                    self._announce_dashboard()
+                try:
+                    self._drive(stack, bar)
+                except ClusterError as e:       # the table and summary are still written
+                    self.lost = str(e)
+                self._release()
+            return self._finish()
         finally:
-            if own_cluster is not None:
-                client.close()
-                own_cluster.close()
-    result.rows = [rows.get(p.index) or _pending(p) for p in sw.points]
-    failed = [r for r in result.rows if r["status"] == "failed" and not (points_dir / r["id"]).exists()]
-    if stop:
-        result.status, result.stop_signal = "interrupted", stop.signum
-    elif failed or any(r["status"] == "pending" for r in result.rows):
-        result.status = "incomplete"
-    if result.status == "complete":          # the folder holds this sweep's points only
-        keep = {p.id for p in sw.points}
-        for d in points_dir.iterdir():
-            if d.name not in keep:
+            bar.close()
+            self.table.close()
+
+    def _drive(self, stack: contextlib.ExitStack, bar) -> None:
+        n = len(self.sw.points)
+        while not self.stop and self.lost is None:
+            self._advance(stack, bar)
+            if not self.in_flight:
+                if self.frontier >= n or self.stop:
+                    return
+                continue
+            self._collect(bar)
+
+    def _settle(self, index: int, row: dict, bar) -> None:
+        self.table.add(index, row)
+        bar.update(1)
+
+    def _advance(self, stack: contextlib.ExitStack, bar) -> None:
+        """Settle (found on disk, rejected) or submit points until the window is full."""
+        points, kind = self.sw.points, self.sw.base.kind
+        while (self.frontier < len(points) and len(self.in_flight) < self._window()
+               and self.frontier - self.table.next < BACKLOG and not self.stop and self.lost is None):
+            i = self.frontier
+            self.frontier += 1
+            try:
+                p = points[i]
+            except SceneError as e:
+                self._settle(i, _row(i, points.changes(i), "", {"status": "rejected",
+                                                               "message": f"{e.field} {e.message}"}), bar)
+                continue
+            row = _row_from_disk(self.points_dir / p.id, kind)
+            if row is not None:
+                self.result.done_before += 1
+                self._settle(i, _row(i, p.changes, p.id, row), bar)
+                continue
+            if self.client is None:
+                try:
+                    self._start_cluster(stack)
+                except ClusterError:
+                    self._settle(i, _pending(p), bar)
+                    raise
+                if self.stop:
+                    self._settle(i, _pending(p), bar)
+                    return
+            f = self.client.submit(_compute_point, p.scene.to_dict(), f"{self.command} (point {i}, id {p.id})",
+                                   key=f"rotplate-point-{p.id}-{self.run_key}", pure=False)
+            self.in_flight[f] = p
+
+    def _window(self) -> int:
+        if self.client is not None and time.monotonic() - self.window_at > 1.0:
+            self.window_at = time.monotonic()
+            try:
+                threads = sum(self.client.nthreads().values())
+            except Exception:           # the scheduler is gone: _collect says so
+                threads = 0
+            self.window = max(MIN_WINDOW, WINDOW_PER_THREAD * threads)
+        return self.window
+
+    def _start_cluster(self, stack: contextlib.ExitStack) -> None:
+        n, note = usable_workers(self.workers)
+        if note:
+            self.say(note)
+            self.result.notes.append(note)
+        self.say(f"starting a local Dask cluster of {n} worker process{'es' if n > 1 else ''}")
+        self.local = stack.enter_context(_local_cluster(n, self.dashboard, self.stop))
+        self.client = self.local.client
+        self._announce_dashboard()
+
+    def _announce_dashboard(self) -> None:
+        self.result.dashboard = _dashboard_link(self.client)
+        if self.result.dashboard:
+            self.say(f"dask dashboard: {self.result.dashboard}")
+
+    def _collect(self, bar) -> None:
+        """Wait up to half a second (a stop signal is seen within it); save what finished."""
+        from distributed import wait
+        try:
+            done, _ = wait(list(self.in_flight), timeout=0.5, return_when="FIRST_COMPLETED")
+        except TimeoutError:
+            done = ()
+        except CancelledError:
+            done = [f for f in self.in_flight if f.done()]
+        if self.client.status != "running":
+            where = getattr(self.client.scheduler, "address", "")
+            self.lost = f"lost the connection to the Dask scheduler{' at ' + where if where else ''}"
+            return
+        for f in done:
+            p = self.in_flight.pop(f)
+            self._settle(p.index, self._finished(f, p), bar)
+        if self.local is not None:
+            self.local.check()
+        self._publish_now()
+
+    def _finished(self, future, p: Point) -> dict:
+        """Save a finished point (or record why it failed); its row."""
+        from distributed import KilledWorker
+        try:
+            out = future.result()
+        except KilledWorker as e:
+            return _row(p.index, p.changes, p.id, {
+                "status": "failed", "message": f"its worker died twice running it ({e.__class__.__name__}); "
+                                               "a rerun of the sweep retries it"})
+        except Exception as e:           # the point raised: record it, the others go on
+            return _row(p.index, p.changes, p.id, {"status": "failed",
+                                                   "message": f"{type(e).__name__}: {' '.join(str(e).split())}"})
+        with ResultDir(self.points_dir / p.id) as rd:
+            for name, data in out["files"].items():
+                rd.write_bytes(name, data)
+        self.result.computed += 1
+        return _row(p.index, p.changes, p.id, out["row"])
+
+    def _in_flight_rows(self) -> dict[int, dict]:
+        return {p.index: _pending(p) for p in self.in_flight.values()}
+
+    def _publish_now(self) -> None:
+        """The table so far, for a reader: at most every TABLE_EVERY seconds, and never more
+        than a twentieth of the time."""
+        now = time.monotonic()
+        if now - self.table_at < max(TABLE_EVERY, 20 * self.table_cost):
+            return
+        try:
+            self.table.write(self.out / "points.csv", self._in_flight_rows())
+        except OSError as e:
+            raise OutputError(f"cannot write {self.out / 'points.csv'}: {e.strerror or e}; "
+                              "the points saved so far are kept") from None
+        self.table_at, self.table_cost = time.monotonic(), time.monotonic() - now
+
+    def _release(self) -> None:
+        """The points still in flight become pending rows; their tasks are cancelled."""
+        rows = self._in_flight_rows()
+        if self.in_flight and self.lost is None:
+            with contextlib.suppress(Exception):        # a closing client: nothing left to cancel
+                self.client.cancel(list(self.in_flight))
+        self.in_flight.clear()
+        for i, row in rows.items():
+            self.table.add(i, row)
+
+    # -- the end ----------------------------------------------------------------
+    def _finish(self) -> SweepResult:
+        r, sw = self.result, self.sw
+        complete = self.frontier >= len(sw.points) and not self.stop and self.lost is None
+        ids: set | None = set() if complete else None
+        try:
+            r.listed = self.table.write(self.out / "points.csv", ids=ids)
+        except OSError as e:
+            raise OutputError(f"cannot write {self.out / 'points.csv'}: {e.strerror or e}; "
+                              "the points saved so far are kept") from None
+        r.counts = {s: n for s, n in self.table.counts.items() if n}
+        settled = all(s not in r.counts for s in ("failed", "rejected", "pending"))
+        if self.stop:
+            r.status, r.stop_signal = "interrupted", self.stop.signum
+        elif not (complete and settled):
+            r.status = "incomplete"
+        figures = {}
+        if r.status == "complete":
+            self._keep_only(ids)
+            if sw.plots:
+                from ..plots.sweep import sweep_figures
+                figures = sweep_figures(r, _first_frequency(sw))
+        r.figures = list(figures)           # listed before they are written: the folder stays owned
+        _save_text(self.out / MARKER, dumps(self._summary(r.status)))
+        for name, data in figures.items():
+            try:
+                write_bytes(self.out / name, data)
+            except OSError as e:
+                raise OutputError(f"cannot write {self.out / name}: {e.strerror or e}") from None
+            self.say(f"  figure {name}")
+        if self.lost:
+            finished = r.computed + r.done_before
+            saved = f"the {finished} finished point{'s are' if finished > 1 else ' is'} saved" if finished else \
+                "no point had finished"
+            raise ClusterError(f"{self.lost}; {saved} in {self.out}: run the sweep again to resume")
+        return r
+
+    def _keep_only(self, ids: set) -> None:
+        """Remove the point folders (and their lock files) of points this sweep does not have."""
+        for d in self.points_dir.iterdir():
+            pid = d.name[1:].split(".")[0] if d.name.startswith(".") else d.name
+            if pid in ids:
+                continue
+            if d.is_dir() and not d.name.startswith("."):
                 shutil.rmtree(d, ignore_errors=True)
-    write_text(out / "points.csv", _csv(sw, result.rows))
-    counts = {s: sum(1 for r in result.rows if r["status"] == s) for s in POINT_STATUSES}
-    write_text(out / "summary.json", dumps({
-        "scene": sw.name, "kind": "sweep", "status": result.status,
-        "points": len(sw.points), "computed_now": result.computed, "statuses": counts,
-        "axes": [{"field": a.field, "values": list(a.values)} for a in sw.axes], "mode": sw.mode,
-        "parameters": sw.to_dict(), "rotplate": provenance(kernel=None, command=command)}))
-    if sw.plots and result.status == "complete":
-        from ..plots.sweep import sweep_figures
-        for name, data in sweep_figures(result, _first_frequency(sw)).items():
-            write_bytes(out / name, data)
-            say(f"  figure {name}")
-    return result
+            elif d.name.endswith(".lock"):
+                d.unlink(missing_ok=True)
 
 
 def _first_frequency(sw: SweepScene) -> float | None:
@@ -354,55 +956,3 @@ def _first_frequency(sw: SweepScene) -> float | None:
     from ..model.linear import linear_model
     b = sw.base
     return float(linear_model(b.configuration, b.modes.Nx, b.modes.Ny, order="foac").frequencies(0.0)[0])
-
-
-def _compute(sw, todo, rows, points_dir, client, progress, stop, command, result) -> None:
-    from distributed import wait
-
-    import uuid
-
-    from ..plumbing.progress import progress_bar
-    futures = {}
-    run = uuid.uuid4().hex[:8]          # keys of this run only: what is missing on disk is computed
-    for p in todo:
-        f = client.submit(_compute_point, p.scene.to_dict(), sw.point_csv, sw.point_plots,
-                          f"{command} (point {p.index}, id {p.id})", key=f"rotplate-point-{p.id}-{run}", pure=False)
-        futures[f] = p
-    bar = progress_bar(len(todo), progress, "point", delay=0.0)
-    last_table = time.monotonic()
-    pending = set(futures)
-    try:
-        while pending and not stop:
-            try:           # short waits, so that a stop signal is seen within half a second
-                done, pending = wait(pending, timeout=0.5, return_when="FIRST_COMPLETED")
-            except TimeoutError:
-                continue
-            for f in done:
-                p = futures[f]
-                rows[p.index] = _finish(f, p, points_dir)
-                result.computed += 1
-                bar.update(1)
-            if done and time.monotonic() - last_table > 2.0:     # the table so far, for a reader
-                write_text(points_dir.parent / "points.csv",
-                           _csv(sw, [rows.get(q.index) or _pending(q) for q in sw.points]))
-                last_table = time.monotonic()
-    finally:
-        bar.close()
-        for f in pending:
-            f.cancel()
-
-
-def _finish(future, p: Point, points_dir: Path) -> dict:
-    """Save a finished point (or record why it failed); its row."""
-    from distributed import KilledWorker
-    try:
-        out = future.result()
-    except KilledWorker as e:
-        return _row(p, {"status": "failed", "message": f"its worker died twice running it ({e.__class__.__name__}); "
-                                                      "a rerun of the sweep retries it"})
-    except Exception as e:           # the point raised: record it, the others go on
-        return _row(p, {"status": "failed", "message": f"{type(e).__name__}: {' '.join(str(e).split())}"})
-    with ResultDir(points_dir / p.id) as rd:
-        for name, data in out["files"].items():
-            rd.write_bytes(name, data)
-    return _row(p, out["row"])

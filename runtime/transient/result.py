@@ -114,7 +114,7 @@ class Result:
     # -- figures ------------------------------------------------------------
     @property
     def peak_tip(self) -> tuple[float, float]:
-        """(max |w_tip| [m], time of it [s]) over the computed trajectory."""
+        """(``max |w_tip|`` [m], time of it [s]) over the computed trajectory."""
         if self.tip is None or self.tip.size == 0:
             return float("nan"), float("nan")
         k = int(np.argmax(np.abs(self.tip)))

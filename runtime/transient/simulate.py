@@ -21,7 +21,11 @@ Integrators (``scene.integrator.method``):
   residual Jacobian (``system_jacobian``).
 
 Every method has the same budgets: at most ``integrator.max_steps`` step
-attempts and, if set, ``integrator.max_wall_time`` seconds.
+attempts and, if set, ``integrator.max_wall_time`` seconds.  Before anything
+is compiled or integrated, the memory the results will take is estimated
+(:func:`run_footprint`); a run that would need more than
+:data:`MAX_RESULT_MEMORY` is refused with a SceneError naming the fields
+that size it (``time.n_out``, ``modes.Nx``, ``modes.Ny``, the output files).
 
 A run always ends as a result with one of the statuses of
 :data:`runtime.transient.result.STATUSES`: ``ok``; ``diverged`` when the model left its
@@ -35,11 +39,13 @@ SIGHUP.  The trajectory up to that point is kept in every case.
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..io.provenance import provenance
 from ..native.kernels import Model, build_model
+from ..plumbing.errors import NO_VALUE, SceneError
 from ..plumbing.signals import StopFlag, stop_requests
 from ..scene.scene import Scene, validated
 from .checks import MODEL_ERROR_INVALID, model_error, physics_checks, stiffness_diagnosis
@@ -48,7 +54,84 @@ from .observables import add_dissipation, observables
 from .result import Result
 from .system import System
 
-__all__ = ["simulate", "model_for"]
+__all__ = ["simulate", "model_for", "run_footprint", "check_run_size", "check_memory", "Footprint",
+           "MAX_RESULT_MEMORY"]
+
+#: Largest memory [bytes] the results of one run (or one modal sweep) may need, as
+#: estimated before it starts: beyond it a machine is likely to run out of memory
+#: long after the work began.
+MAX_RESULT_MEMORY = 4 * 2 ** 30
+
+#: Bytes per output sample and value of the result files (measured): trajectory.npz
+#: (float64), trajectory.csv (shortest round-trip text; in memory: the Python
+#: floats, the rows and the text), trajectory.nc; memory counts what is held until written.
+_NPZ_BYTES, _NPZ_MEMORY = 8, 12
+_CSV_BYTES, _CSV_MEMORY = 23, 110
+_NC_BYTES, _NC_MEMORY = 8, 24
+
+
+@dataclass(frozen=True)
+class Footprint:
+    """What the results of a run or sweep take: ``memory`` [bytes] at the peak
+    (the arrays, and the files while they are made) and ``files`` [bytes] written."""
+
+    memory: float
+    files: float
+
+
+def run_footprint(scene: Scene, files: bool = False) -> Footprint:
+    """Estimated memory (and, with ``files``, the result files of ``scene.output``) of a
+    time scene's run: per output sample the integrator's states (twice for SciPy's
+    methods), about 40 series of the energies and checks, the richer basis of
+    ``check_modes``, and the files' bytes.  An upper estimate: the peaks measured
+    are 0.5 to 0.9 of it, the files 0.75 to 0.95."""
+    n_out = scene.time.n_out
+    memory = n_out * _integration_bytes(scene, scene.modes.J)
+    if scene.check_modes:
+        memory += n_out * _integration_bytes(scene, (scene.modes.Nx + 1) * scene.modes.Ny)
+    written = 0.0
+    if files:
+        values = n_out * (2 * scene.modes.J + 13)      # t, 12 series, q and qd, the damping's two
+        o = scene.output
+        kinds = [(_NPZ_BYTES, _NPZ_MEMORY)] + [(b, m) for on, b, m in ((o.csv, _CSV_BYTES, _CSV_MEMORY),
+                                                                       (o.netcdf, _NC_BYTES, _NC_MEMORY)) if on]
+        written = values * sum(b for b, _ in kinds)
+        memory += values * sum(m for _, m in kinds)
+    return Footprint(float(memory), float(written))
+
+
+def _integration_bytes(scene: Scene, J: int) -> int:
+    """Bytes per output sample of the integration and the observables."""
+    n = 2 * J + (2 if scene.motion.prescribed else 4)  # the states and the two quadratures
+    per_sample = 8 * n + 320
+    if scene.integrator.method not in C_METHODS:       # rows collected one by one, then stacked
+        per_sample += 8 * n + 120
+    return per_sample
+
+
+def check_memory(footprint: Footprint, scene: Scene, field: str, what: str, reduce: str, value=NO_VALUE) -> None:
+    """Refuse (SceneError naming ``field`` of ``scene``) results estimated above MAX_RESULT_MEMORY:
+    ``what`` says what is too large, ``reduce`` which fields make it smaller."""
+    if footprint.memory <= MAX_RESULT_MEMORY:
+        return
+    files = f" and write about {_gib(footprint.files)} of files" if footprint.files else ""
+    raise SceneError(f"{what} would need about {_gib(footprint.memory)} of memory{files}, more than the "
+                     f"{_gib(MAX_RESULT_MEMORY)} the results of one run or sweep may take: {reduce}",
+                     field, scene.source, value)
+
+
+def _gib(n: float) -> str:
+    return f"{n / 2 ** 30:.3g} GiB"
+
+
+def check_run_size(scene: Scene, files: bool = False) -> None:
+    """:func:`check_memory` of a time scene's run (and its files)."""
+    m = scene.modes
+    csv = " (with trajectory.csv)" if files and scene.output.csv else ""
+    check_memory(run_footprint(scene, files), scene, "time.n_out",
+                 f"is too many output samples for {m.Nx}x{m.Ny} modes: the results{csv}",
+                 "reduce time.n_out or the modes (modes.Nx, modes.Ny)"
+                 + (", or set output.csv = false" if csv else ""), scene.time.n_out)
 
 
 def richer_modes(scene: Scene) -> tuple[int, int] | None:
@@ -111,6 +194,21 @@ def model_for(scene: Scene) -> Model:
                        effects=scene.effects, motion=motion)
 
 
+def _check_model(model: Model, scene: Scene) -> None:
+    """A model given to :func:`simulate` is one of the scene's: the same configuration,
+    modes, effects and motion (its structure and scheme may differ)."""
+    if not isinstance(model, Model):
+        raise TypeError(f"model must be a runtime.Model, got {type(model).__name__}")
+    motion = "prescribed" if scene.motion.prescribed else "free"
+    theirs = (model.configuration, model.Nx, model.Ny, frozenset(model.effects), model.motion)
+    ours = (scene.configuration, scene.modes.Nx, scene.modes.Ny, frozenset(scene.effects), motion)
+    names = ("configuration (body, hub, tip, damping)", "Nx", "Ny", "effects", "motion")
+    wrong = [n for n, a, b in zip(names, theirs, ours) if a != b]
+    if wrong:
+        raise ValueError(f"the model was built for another {', '.join(wrong)} than the scene {scene.name!r} "
+                         "runs: build it with runtime.build_model for this scene (or leave model out)")
+
+
 def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None,
              command: str | None = None, stop: StopFlag | None = None) -> Result:
     """Integrate a time-domain scene (see the module docstring).
@@ -144,13 +242,19 @@ def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None
     Raises
     ------
     SceneError
-        The scene is not a valid time scene.
+        The scene is not a valid time scene, or its results would need more than
+        :data:`MAX_RESULT_MEMORY` (the message names the fields to reduce).
+    ValueError
+        ``model`` was built for another configuration, mode count, effect set or motion.
     KernelBuildError
         Its kernels cannot be compiled.
     """
     if scene.kind != "time":
         raise ValueError(f"scene {scene.name!r} is a {scene.kind} scene; use runtime.vibration.modal")
     scene = validated(scene)
+    check_run_size(scene)
+    if model is not None:
+        _check_model(model, scene)
     model = model or model_for(scene)
     system = System(scene, model)
     integ = scene.integrator

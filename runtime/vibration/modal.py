@@ -10,6 +10,7 @@ Public API
 ``spin_analysis(problem, gamma, n_freq, ...)`` -> :class:`ModalResult` without a scene
 ``modal_dimensional(plate, hub, Omega, Nx, Ny)`` the same in SI units (rad/s)
 ``convergence_table(...)``                   Rayleigh-Ritz convergence in the mode count.
+``sweep_footprint(scene)``                    the memory (and files) a sweep's results take, estimated.
 The pencil itself (``modal_problem``, ``ModalProblem``, ``StandardPencil``, the
 eigensolvers) is re-exported from :mod:`runtime.vibration.pencil`; the result files are
 written by :mod:`runtime.vibration.output`.
@@ -21,13 +22,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..model.configuration import EXTENSION_PARTS
-from ..scene.scene import Scene
+from ..scene.scene import Scene, validated
+from ..transient.simulate import Footprint, check_memory
 from .pencil import (ORDER, STRUCTURE, ModalProblem, Spectrum, StandardPencil,  # noqa: F401
                      evaluate_w, lowest_eigenpairs, lowest_eigenpairs_numpy, modal_problem,
                      mode_parity_names, naive_eigenvalues, reference_eigenvalues)
 
 __all__ = ["StandardPencil", "ModalProblem", "Spectrum", "ModalResult", "modal_problem", "modal",
-           "spin_analysis", "modal_dimensional", "lowest_eigenpairs", "lowest_eigenpairs_numpy",
+           "spin_analysis", "sweep_footprint", "check_sweep_size", "modal_dimensional", "lowest_eigenpairs", "lowest_eigenpairs_numpy",
            "naive_eigenvalues", "reference_eigenvalues", "convergence_table",
            "format_convergence_table", "evaluate_w", "mode_parity_names"]
 
@@ -106,7 +108,19 @@ class ModalResult:
         return self.omega_tracked if self.track == "mac" else self.omega_sorted
 
     def dimensional(self, omega: np.ndarray) -> np.ndarray:
-        """``nu = omega / T*`` [rad/s] (dimensional input only)."""
+        """``nu = omega / T*`` [rad/s] (dimensional input only).
+
+        Parameters
+        ----------
+        omega : array_like
+            Dimensionless frequencies ``omega = nu T*`` [-], any shape (e.g.
+            :attr:`frequencies`, (G, n)).
+
+        Returns
+        -------
+        ndarray
+            ``nu`` [rad/s], the shape of ``omega``.
+        """
         if self.T_star is None:
             raise ValueError("the sweep is dimensionless: no plate, no T*")
         return np.asarray(omega) / self.T_star
@@ -114,14 +128,41 @@ class ModalResult:
     # -- shapes -----------------------------------------------------------
     def shapes(self, tracked: bool | None = None) -> np.ndarray:
         """Basis coefficients (G, J, n) of the sorted (or tracked) mode shapes,
-        ``theta^T Mbar theta = 1``; ``w = sum_j theta_j psi_j``."""
+        ``theta^T Mbar theta = 1``; ``w = sum_j theta_j psi_j``.
+
+        Parameters
+        ----------
+        tracked : bool, optional
+            The MAC-tracked loci (True) or the sorted ones (False); default: per
+            ``track``.
+
+        Returns
+        -------
+        ndarray, shape (G, J, n)
+            ``theta`` [-] per spin, basis function (``J = Nx Ny``) and mode.
+        """
         tracked = (self.track == "mac") if tracked is None else tracked
         return self.problem.theta(self.Y_tracked if tracked else self.Y_sorted)
 
     def mode_vector(self, mode: int, gamma: float, tracked: bool = False) -> np.ndarray:
         """Orthonormal-coordinate eigenvector of 1-based ``mode`` at any spin: the
         ``mode``-th sorted one, or (tracked) the one continuing tracked locus ``mode``
-        (best MAC with the tracked shape at the nearest refined-grid point before it)."""
+        (best MAC with the tracked shape at the nearest refined-grid point before it).
+
+        Parameters
+        ----------
+        mode : int
+            1-based mode (sorted position, or tracked locus).
+        gamma : float
+            Dimensionless spin ``gamma = Omega T*`` [-].
+        tracked : bool
+            Follow tracked locus ``mode`` instead of taking the ``mode``-th sorted one.
+
+        Returns
+        -------
+        ndarray, shape (J,)
+            The eigenvector ``y`` [-] in the M-orthonormal coordinates (``theta = T y``).
+        """
         p = self.problem
         if not tracked:
             return p.solve(gamma, mode).Y[:, mode - 1]
@@ -133,11 +174,46 @@ class ModalResult:
         return sp.Y[:, int(np.argmax((sp.Y.T @ y0) ** 2))]
 
     def mode_shape(self, mode: int, gamma: float, tracked: bool = False) -> np.ndarray:
-        """Basis coefficients theta (J,) of a mode at any spin (see :meth:`mode_vector`)."""
+        """Basis coefficients theta (J,) of a mode at any spin (see :meth:`mode_vector`).
+
+        Parameters
+        ----------
+        mode : int
+            1-based mode (sorted position, or tracked locus).
+        gamma : float
+            Dimensionless spin ``gamma = Omega T*`` [-].
+        tracked : bool
+            Follow tracked locus ``mode`` instead of taking the ``mode``-th sorted one.
+
+        Returns
+        -------
+        ndarray, shape (J,)
+            ``theta`` [-], ``theta^T Mbar theta = 1``; ``w = sum_j theta_j psi_j``.
+        """
         return self.problem.theta(self.mode_vector(mode, gamma, tracked))
 
     def w(self, mode: int, gamma: float, xi, zeta, tracked: bool = False) -> np.ndarray:
-        """Deflection of a mode on the grid xi x zeta, shape (len(zeta), len(xi))."""
+        """Deflection of a mode on the grid xi x zeta, shape (len(zeta), len(xi)).
+
+        Parameters
+        ----------
+        mode : int
+            1-based mode (sorted position, or tracked locus).
+        gamma : float
+            Dimensionless spin ``gamma = Omega T*`` [-].
+        xi : array_like, shape (nxi,)
+            Points along the span, ``x / a`` [-] in [0, 1].
+        zeta : array_like, shape (nzeta,)
+            Points across the width, ``y / b`` [-] in [0, 1].
+        tracked : bool
+            Follow tracked locus ``mode`` instead of taking the ``mode``-th sorted one.
+
+        Returns
+        -------
+        ndarray, shape (nzeta, nxi)
+            ``w(xi, zeta)`` [-] of the M-normalized shape (:meth:`mode_shape`), as
+            for ``numpy.meshgrid(xi, zeta)``.
+        """
         p = self.problem
         return evaluate_w(self.mode_shape(mode, gamma, tracked), p.Nx, p.Ny, xi, zeta)
 
@@ -145,7 +221,24 @@ class ModalResult:
         """Zero contours of w of a mode at a spin: list of (m, 2) arrays of (xi, zeta).
         The clamped edge xi = 0 (where w vanishes identically) is excluded; an
         even ``n`` keeps the centre line zeta = 1/2 between grid rows, so the nodal
-        line of an antisymmetric mode is found exactly there."""
+        line of an antisymmetric mode is found exactly there.
+
+        Parameters
+        ----------
+        mode : int
+            1-based mode (sorted position, or tracked locus).
+        gamma : float
+            Dimensionless spin ``gamma = Omega T*`` [-].
+        tracked : bool
+            Follow tracked locus ``mode`` instead of taking the ``mode``-th sorted one.
+        n : int
+            Grid points along each of xi and zeta (an n x n grid).
+
+        Returns
+        -------
+        list of ndarray, shape (m, 2)
+            One array per line, its points ``(xi, zeta)`` [-].
+        """
         import contourpy
         xi = np.linspace(1.0 / n, 1.0, n)      # w = 0 on the clamped edge xi = 0: not a nodal line
         zeta = np.linspace(0.0, 1.0, n)
@@ -159,7 +252,20 @@ class ModalResult:
         """Markdown table of the sorted frequencies: one row per spin (at most
         ``max_rows``, evenly spaced over the sweep, first and last included), the
         dimensionless omega_k and, for a dimensional sweep, Omega [rad/s and rpm]
-        and nu_k / (2 pi) [Hz]; ``digits`` decimals."""
+        and nu_k / (2 pi) [Hz]; ``digits`` decimals.
+
+        Parameters
+        ----------
+        max_rows : int
+            Most spins shown.
+        digits : int
+            Decimals of the frequencies.
+
+        Returns
+        -------
+        str
+            The Markdown table.
+        """
         G = self.gamma.size
         rows = list(range(G)) if G <= max_rows else sorted(
             {int(round(x)) for x in np.linspace(0, G - 1, max_rows)})
@@ -313,9 +419,19 @@ def modal(scene, *, refine: bool = True, detect: bool = True) -> ModalResult:
         Sorted and MAC-tracked dimensionless frequencies ``omega = nu T*``
         (spins, n_freq), shapes, veering events and chains; with damping the
         damping ratios.
+
+    Raises
+    ------
+    SceneError
+        The scene is not a valid modal scene (it is validated again: one edited
+        with ``dataclasses.replace`` cannot reach the eigensolver unchecked), or
+        its results would need more than ``MAX_RESULT_MEMORY``
+        (:func:`sweep_footprint`; the message names the fields to reduce).
     """
     if not isinstance(scene, Scene) or scene.kind != "modal":
         raise ValueError(f"expected a modal scene (kind = \"modal\"), got {scene!r:.80}")
+    scene = validated(scene)
+    check_sweep_size(scene)
     md = scene.modal
     config = scene.configuration
     extended = config.is_extended
@@ -331,6 +447,37 @@ def modal(scene, *, refine: bool = True, detect: bool = True) -> ModalResult:
     if extended and problem.Cd is not None:
         add_damping(res)
     return res
+
+
+def sweep_footprint(scene: Scene, files: bool = False) -> Footprint:
+    """Estimated memory (and, with ``files``, the loci CSV files) of a modal scene's
+    sweep: per spin the stacked pencils of the eigensolver (J^2 / 2), the
+    eigenvector pools and tracked shapes (J P, P = n_freq + 4) and the tracking's
+    MAC matrices (P^2).  An upper estimate: the peaks measured are 0.75 to 0.95
+    of it; spins the refinement adds at veerings come on top."""
+    J, n = scene.modes.J, scene.modal.n_freq
+    P = min(J, n + 4)
+    spins = len(scene.modal.gamma)
+    memory = spins * 8 * (J * J / 2 + 1.25 * J * P + 1.5 * P * P + 8 * n)
+    written = 0.0
+    if files and scene.output.csv:
+        dimensional = scene.plate is not None
+        damped = scene.damping is not None
+        per_spin = (2 + 2 * dimensional) + n * (6 + 2 * dimensional + 4 * damped)   # both loci files
+        written = spins * 20.0 * per_spin            # "%.15g" and a comma
+        memory += 3 * written                        # the text, its copy, its bytes
+    return Footprint(float(memory), float(written))
+
+
+def check_sweep_size(scene: Scene, files: bool = False) -> None:
+    """Refuse a sweep whose :func:`sweep_footprint` is beyond ``MAX_RESULT_MEMORY``
+    (a SceneError naming the spins, ``modal.n_freq`` and the modes)."""
+    m = scene.modes
+    check_memory(sweep_footprint(scene, files), scene, "modal.gamma",
+                 f"has {len(scene.modal.gamma)} spins: with {m.Nx}x{m.Ny} modes and modal.n_freq = "
+                 f"{scene.modal.n_freq} the sweep",
+                 "use fewer spins (modal.gamma, gamma_range or Omega; or split the sweep into several scenes), "
+                 "a smaller modal.n_freq or fewer modes (modes.Nx, modes.Ny)")
 
 
 def add_damping(res: ModalResult) -> None:

@@ -115,6 +115,26 @@ def _dimensionless_values(sigma: Fraction, delta: Fraction, mu: Fraction) -> dic
                 mu=mu, R=delta, J_oh=Fraction(0))
 
 
+def _add_stiffness_terms(terms: dict, poly: dict, scale, ax, ay, record) -> None:
+    """Append the Omega^0 and Omega^2 parts of one stiffness record, ``scale`` times its
+    exact spin polynomial ``poly``, to ``terms[0]`` and ``terms[2]`` (an odd power of Omega
+    in a stiffness is a derivation error)."""
+    if 1 in poly:
+        raise AssertionError(f"stiffness term odd in Omega: {record}")
+    for p in (0, 2):
+        if p in poly:
+            terms[p].append((poly[p] * scale, ax, ay))
+
+
+def _plate_mass(terms: dict) -> tuple:
+    """The plate's mass as its two exact factors ``(Mx, My)``: Mbar must be the single
+    separable product psi_psi in ``terms["M"]``."""
+    if len(terms["M"]) != 1:
+        raise AssertionError("expected one plate mass term psi_psi")
+    cM, Mx, My = terms["M"][0]
+    return [[cM * v for v in row] for row in Mx], My
+
+
 def _factor_matrices(tensor: dict, nx: int, ny: int, transpose: bool):
     """Exact separable factors (Ax, Ay) of a rank-2 coefficient array, as lists of
     Fraction rows: ``A[r Ny + s, r' Ny + s'] = Ax[r][r'] * Ay[s][s']``."""
@@ -379,16 +399,8 @@ class ModalProblem(StandardPencil):
                 if dest == "M":
                     terms["M"].append((poly.get(0, Fraction(0)) * s, ax, ay))
                     continue
-                if 1 in poly:
-                    raise AssertionError(f"stiffness term odd in Omega: {r}")
-                for p in (0, 2):
-                    if p in poly:
-                        terms[p].append((poly[p] * s, ax, ay))
-        # Mbar must be a single separable product (psi_psi): factor it exactly
-        if len(terms["M"]) != 1:
-            raise AssertionError("expected one mass term psi_psi")
-        cM, Mx, My = terms["M"][0]
-        Mx = [[cM * v for v in row] for row in Mx]
+                _add_stiffness_terms(terms, poly, s, ax, ay, r)
+        Mx, My = _plate_mass(terms)
         self.terms0, self.terms2, self.mass = terms[0], terms[2], (Mx, My)
         Uxi, dx, Uyi, dy, self.Tx, self.Ty = _mass_orthonormalizers(Mx, My)
         cache = {}

@@ -38,7 +38,7 @@ from ..model.configuration import Configuration, extension_defaults
 from ..model.equations import equations
 from .pencil import (StandardPencil, _as_fraction, _congruence, _dimensionless_values,
                      _exact_spin_polynomial, _factor_matrices, _mass_orthonormalizers,
-                     _scaled_float)
+                     _scaled_float, _add_stiffness_terms, _plate_mass)
 
 __all__ = ["ExtendedModalProblem", "extended_problem", "damping_ratios", "DampedModes"]
 
@@ -94,15 +94,8 @@ class ExtendedModalProblem(StandardPencil):
                         key = "C"
                     terms[key].append((poly.get(0, Fraction(0)) * s, ax, ay))
                     continue
-                if 1 in poly:
-                    raise AssertionError(f"stiffness term odd in Omega: {r}")
-                for p in (0, 2):
-                    if p in poly:
-                        terms[p].append((poly[p] * s, ax, ay))
-        if len(terms["M"]) != 1:
-            raise AssertionError("expected one plate mass term psi_psi")
-        cM, Mx, My = terms["M"][0]
-        Mx = [[cM * v for v in row] for row in Mx]
+                _add_stiffness_terms(terms, poly, s, ax, ay, r)
+        Mx, My = _plate_mass(terms)
         self.terms0, self.terms2, self.mass = terms[0], terms[2], (Mx, My)
         Uxi, dx, Uyi, dy, self.Tx, self.Ty = _mass_orthonormalizers(Mx, My)
 

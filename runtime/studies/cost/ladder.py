@@ -19,13 +19,14 @@ import numpy as np
 
 from derive.effects import ORDERS
 
-from ...plumbing.signals import Interrupted
+from ...plumbing.signals import Interrupted, StopFlag
 from ...scene.scene import MAX_MODES, METHODS, Scene
-from ...transient.integrate import EXPLICIT_STABILITY
+from ...transient.integrate import C_METHODS, EXPLICIT_STABILITY
 from ...transient.system import DIVERGENCE_LENGTHS
 
 
-__all__ = ["Config", "Ladder", "Run", "Timed", "run_config", "timed_simulation", "configure", "errors", "OUTPUTS", "ALL_METHODS",
+__all__ = ["Config", "Ladder", "Run", "Timed", "run_config", "timed_simulation", "configure", "errors", "mode_step",
+           "OUTPUTS", "ALL_METHODS",
            "EXPLICIT_METHODS", "IMPLICIT_METHODS", "C_METHODS", "STABILITY", "BEAM_MODES", "CSV_COLUMNS"]
 
 OUTPUTS = ("peak", "rms")
@@ -33,7 +34,6 @@ OUTPUTS = ("peak", "rms")
 ALL_METHODS = ("dop853", "dopri5", "scipy-dop853", "scipy-rk45", "radau", "bdf")
 EXPLICIT_METHODS = ("dop853", "dopri5", "scipy-dop853", "scipy-rk45")
 IMPLICIT_METHODS = ("radau", "bdf")
-C_METHODS = ("dop853", "dopri5")
 #: Right-hand-side evaluations per step and stability radius on the imaginary axis.
 STABILITY = EXPLICIT_STABILITY
 
@@ -73,6 +73,18 @@ class Config:
 
     def as_dict(self) -> dict:
         return {"order": self.order, "modes": [self.Nx, self.Ny], "method": self.method, "rtol": self.rtol}
+
+
+def mode_step(modes: tuple[int, int]) -> tuple[int, int]:
+    """One more mode each way (``Nx+1 x Ny+1``; a beam, ``Ny = 1``: one more along
+    the span): the step that checks a reference's mode truncation."""
+    nx, ny = modes
+    return (nx + 1, ny) if ny == 1 else (nx + 1, ny + 1)
+
+
+def _beam_modes(modes) -> tuple[tuple[int, int], ...]:
+    """Plate mode counts (Nx, Ny) as beam mode counts (Nx Ny, 1), within the limit."""
+    return tuple(sorted({(min(nx * ny, MAX_MODES - 1), 1) for nx, ny in modes}))
 
 
 def _is_beam(scene: Scene) -> bool:
@@ -169,21 +181,22 @@ class Ladder:
                    scaling_modes=((1, 1), (2, 2), (3, 3), (4, 4), (5, 5)))
 
     def for_scene(self, scene: Scene) -> "Ladder":
-        """Resolved for a scene: sweep modes filled in, beam modes as (n, 1)."""
+        """Resolved for a scene: sweep modes filled in, beam modes (and scaling modes) as (n, 1)."""
         sweep = self.sweep_modes or (scene.modes.Nx, scene.modes.Ny)
-        modes = self.modes
+        modes, scaling = self.modes, self.scaling_modes
         if _is_beam(scene):          # one mode family: (n, 1); the plate ladder maps to a beam ladder
             sweep = (sweep[0], 1)
             if modes == Ladder.modes:
                 modes = BEAM_MODES
-            modes = tuple(sorted({(min(nx * ny, MAX_MODES - 1), 1) for nx, ny in modes}))
+            modes = _beam_modes(modes)
+            scaling = _beam_modes(scaling) if scaling else scaling
         for m in self.methods + self.mode_methods + self.ref_methods + ((self.ref_method,) if self.ref_method else ()):
             if m not in METHODS:
                 raise ValueError(f"unknown integrator {m!r}; expected one of {METHODS}")
         for o in self.orders:
             if o not in ORDERS:
                 raise ValueError(f"unknown model order {o!r}; expected one of {ORDERS}")
-        return dataclasses.replace(self, sweep_modes=tuple(sweep), modes=tuple(modes))
+        return dataclasses.replace(self, sweep_modes=tuple(sweep), modes=tuple(modes), scaling_modes=scaling)
 
     @property
     def reference_order(self) -> str:
@@ -206,7 +219,7 @@ class Ladder:
 
     def reference_configs(self) -> dict[str, Config]:
         nx, ny = self.reference_modes
-        up = (nx + 1, ny) if ny == 1 else (nx + 1, ny + 1)
+        up = mode_step((nx, ny))
         o = self.reference_order
         return {"reference": Config(o, nx, ny, self.ref_method, self.ref_rtol),
                 "ref-modes": Config(o, up[0], up[1], self.ref_method, self.ref_modes_rtol or self.ref_rtol),
@@ -331,14 +344,15 @@ class Timed:
     over: bool = False
 
 
-def timed_simulation(scene: Scene, guard: float | None = None) -> Timed:
-    """``simulate(scene)`` under a wall-time guard of ``guard`` seconds (see :class:`Timed`)."""
+def timed_simulation(scene: Scene, guard: float | None = None, stop: StopFlag | None = None) -> Timed:
+    """``simulate(scene, stop=stop)`` under a wall-time guard of ``guard`` seconds
+    (see :class:`Timed`); a run ended by a stop signal raises :class:`Interrupted`."""
     from ...transient.simulate import simulate
     t0, c0 = time.perf_counter(), time.process_time()
     g: dict = {}
     try:
         with _guard(guard, g):
-            res = simulate(scene)
+            res = simulate(scene, stop=stop)
     except KeyboardInterrupt:
         if g["fired"]:
             return Timed(None, time.perf_counter() - t0, over=True)
@@ -383,7 +397,8 @@ def _fill(run: Run, res, scene: Scene) -> None:
 def run_config(scene: Scene, cfg: Config, *, role: str = "ladder", repeats: int = 3,
                budget: float | None = None, pilot: float = 0.05, repeat_budget: float | None = None,
                limit: float | None = None) -> Run:
-    """Run one configuration: pilot (also the warm-up: kernel compile, caches),
+    """Run one configuration: pilot (also the warm-up of the process's caches; the
+    kernel is compiled before, :func:`runtime.studies.execution.prepare_kernels`),
     budget check, then up to ``repeats`` timed runs (median wall time)."""
     run = Run(cfg, role=role)
     sc = configure(scene, cfg)
@@ -404,7 +419,7 @@ def run_config(scene: Scene, cfg: Config, *, role: str = "ladder", repeats: int 
                                f"exceeds the budget of {budget:.3g} s per run")
                 return run
     else:
-        # warm-up: compile the kernel variant and fill the caches before timing
+        # warm-up: load the kernel and fill the caches before timing
         timed_simulation(configure(scene, cfg, t_end=scene.time.t_end * 1e-3, n_out=3))
     walls, cpus = [], []
     res = None

@@ -11,7 +11,9 @@ import numpy as np
 
 from derive.effects import ORDERS
 
+from ...plumbing.signals import StopFlag
 from ...scene.scene import Scene
+from ..execution import KernelStage
 
 
 from .ladder import _ROLES, ALL_METHODS, CSV_COLUMNS, OUTPUTS, STABILITY, Config, Ladder, Run, configure, errors, timed_simulation
@@ -129,7 +131,10 @@ class CostReport:
     ``advice``: the cheapest configuration meeting a tolerance (or None);
     ``omega_max`` [rad/s]: the highest linearized frequency per mode count;
     ``clock``: ``"wall"`` or ``"cpu"``; ``notes``; ``stop_signal``: the signal
-    that stopped the ladder early (None when it finished).
+    that stopped the ladder early (None when it finished); ``kernels``: the
+    kernels compiled (or found in the kernel cache) before the first run, with
+    the compile time [s] (:class:`runtime.studies.execution.KernelStage`; no run's
+    time contains a compile).
     """
 
     scene: Scene
@@ -146,6 +151,8 @@ class CostReport:
     notes: list = field(default_factory=list)
     #: the signal that stopped the ladder early (the report then holds the runs that finished)
     stop_signal: int | None = None
+    #: the kernels made ready before the first run, and how long their compile took
+    kernels: KernelStage | None = None
 
     # -- lookups ----------------------------------------------------------
     def by_role(self, role: str) -> list[Run]:
@@ -210,7 +217,21 @@ class CostReport:
 
     # -- advice -----------------------------------------------------------
     def cheapest(self, tolerance: float, output: str = "peak") -> Advice:
-        """Cheapest configuration with ``error + reference uncertainty <= tolerance``."""
+        """Cheapest configuration with ``error + reference uncertainty <= tolerance``.
+
+        Parameters
+        ----------
+        tolerance : float
+            Largest relative error [-] accepted, against the reference run.
+        output : {"peak", "rms"}
+            What is compared: the peak tip deflection or the RMS tip trajectory.
+
+        Returns
+        -------
+        Advice
+            The cheapest run by the report's clock (``run`` None, with the
+            reason in ``message``, when no run is shown to meet the tolerance).
+        """
         if output not in OUTPUTS:
             raise ValueError(f"output must be one of {OUTPUTS}, not {output!r}")
         ref = self.reference
@@ -232,11 +253,26 @@ class CostReport:
         return Advice(tolerance, output, best, ref, unc, clock=clock, cpu_share=self.cpu_share,
                       message=f"error {best.error(output):.2g} + reference uncertainty {unc:.2g} <= {tolerance:g}")
 
-    def verify(self, advice: Advice) -> Advice:
-        """Re-run the advised configuration; its error must meet the tolerance."""
+    def verify(self, advice: Advice, stop: StopFlag | None = None) -> Advice:
+        """Re-run the advised configuration; its error must meet the tolerance
+        (``stop``: shared with the run, which raises :class:`Interrupted` when stopped).
+
+        Parameters
+        ----------
+        advice : Advice
+            From :meth:`cheapest` (returned as is when it advises no run).
+        stop : StopFlag, optional
+            The stop flag the re-run watches.
+
+        Returns
+        -------
+        Advice
+            ``advice`` itself, with ``verified_error`` [-] (relative) and
+            ``verified`` set.
+        """
         if advice.run is None:
             return advice
-        res = timed_simulation(configure(self.scene, advice.config)).result
+        res = timed_simulation(configure(self.scene, advice.config), stop=stop).result
         ref = self.reference
         if res.status != "ok" or res.t.size != ref.tip.size:
             advice.verified_error, advice.verified = float("nan"), False
@@ -279,6 +315,7 @@ class CostReport:
             "scene": self.scene.name, "source": self.scene.source, "columns": self.columns(),
             "t_end": self.scene.time.t_end, "n_out": self.scene.time.n_out,
             "machine": self.machine, "repeats": self.repeats, "jobs": self.jobs, "elapsed": self.elapsed,
+            "kernels": self.kernels.as_dict() if self.kernels else None,
             "clock": self.clock, "cpu_share": self.cpu_share, "min_cpu_share": MIN_CPU_SHARE,
             "timing_warning": self.timing_warning or None,
             "ladder": dataclasses.asdict(self.ladder),
@@ -327,8 +364,8 @@ class CostReport:
                          f"{_g(r.energy_drift, 8)}  {note[:110]}")
         conv = self.convergence()
         ref = self.reference
-        lines += [""] + self.notes + [f"reference: {ref.config.label}, wall {ref.wall:.3g} s, peak {ref.peak:.6g} m "
-                                      f"at t = {ref.t_peak:.4g} s"]
+        lines += [""] + ([self.kernels.text()] if self.kernels else []) + self.notes + [
+            f"reference: {ref.config.label}, wall {ref.wall:.3g} s, peak {ref.peak:.6g} m at t = {ref.t_peak:.4g} s"]
         lines.append(f"median CPU share of the runs {_g(self.cpu_share)} (CPU time / wall time; "
                      f"below {MIN_CPU_SHARE:g} the times are not comparable)")
         if self.timing_warning:
@@ -344,7 +381,19 @@ class CostReport:
     def from_files(cls, folder) -> "CostReport":
         """The report of a ladder written earlier (its ``cost.json``), enough to
         draw its figures and tables again; no run is repeated (the tip
-        histories are not stored, so errors are the stored ones)."""
+        histories are not stored, so errors are the stored ones).
+
+        Parameters
+        ----------
+        folder : str or path-like
+            The output folder of the ladder, holding ``cost.json``.
+
+        Returns
+        -------
+        CostReport
+            The runs, ladder, scaling and kernels as stored (its ``scene`` only
+            the name and times).
+        """
         import json
         from types import SimpleNamespace
         folder = Path(folder)
@@ -373,6 +422,8 @@ class CostReport:
         rep = cls(scene, Ladder(**lad), runs, int(data.get("repeats") or 1), int(data.get("jobs") or 1),
                   data.get("machine") or {}, clock=data.get("clock") or "wall")
         rep.omega_max = data.get("omega_max") or {}
+        if data.get("kernels"):
+            rep.kernels = KernelStage.from_dict(data["kernels"])
         sc = data.get("scaling")
         if sc:
             rep.scaling = Scaling(sc["motion"], sc["rows"], sc["exponents"])
@@ -380,7 +431,22 @@ class CostReport:
 
     def write(self, out_dir, prefix: str = "cost", plots: bool = True) -> list[Path]:
         """The scene, a summary with provenance, CSV, JSON and figures, as one set
-        (``runtime.io.outdir``); returns the paths."""
+        (``runtime.io.outdir``); returns the paths.
+
+        Parameters
+        ----------
+        out_dir : str or path-like
+            The output folder.
+        prefix : str
+            Stem of the CSV, JSON and figure names (``<prefix>.csv``, ...).
+        plots : bool
+            Also draw the figures.
+
+        Returns
+        -------
+        list of Path
+            The files written, in ``out_dir``.
+        """
         from ..._version import __version__
         from ...io.outdir import ResultDir
         from ...io.provenance import provenance

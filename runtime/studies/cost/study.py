@@ -35,8 +35,16 @@ meeting a tolerance only if ``error + uncertainty <= tolerance``, and
 
 ``cost_scaling(scene)`` measures the cost per model order versus ``J``: one C
 right-hand-side evaluation, the coefficient-array setup (``build_model`` after
-clearing the caches; one compiled kernel serves every ``J``, so compile time
-does not depend on it) and the memory of the coefficient arrays.
+clearing the coefficient caches; the kernel itself was compiled before, so
+the setup contains no compile) and the memory of the coefficient arrays.
+
+Compiles: every kernel the ladder may run (each order at each mode count of
+the ladder and of the scaling, the reference order one mode step up) is
+compiled first, ``jobs`` at a time in the worker processes, before any pilot
+or timed run (:func:`runtime.studies.execution.prepare_kernels`).  The compile
+time is reported on its own (``CostReport.kernels``, the table, the JSON); no
+run's time or pilot estimate contains a compile, so a ladder is the same on
+an empty and on a warm kernel cache, up to timing noise.
 
 Timing: ``jobs`` configurations run at a time, one per core (default
 ``min(2, cores)``; ``jobs=1`` times strictly one at a time); the report notes
@@ -57,7 +65,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
-import signal
 import time
 
 import numpy as np
@@ -65,17 +72,17 @@ import numpy as np
 from derive.effects import ORDERS
 
 from ...scene.scene import Scene
-from ...plumbing.signals import Interrupted, signal_name
+from ...plumbing.signals import Interrupted, StopFlag, signal_name, stop_requests
 from ...model.coefficients import coefficient_arrays
 from ...native.kernels import build_model
-from ..execution import run_tasks
+from ..execution import prepare_kernels, run_tasks
 
 
 from .report import (Advice, CostReport, Scaling, _cpu_ticks, _g, _run_key, _steal,  # noqa: F401
                           machine_info)
 from .ladder import (ALL_METHODS, BEAM_MODES, C_METHODS, CSV_COLUMNS, EXPLICIT_METHODS, IMPLICIT_METHODS,  # noqa: F401
                      OUTPUTS, STABILITY, Config, Ladder, Run, _chain, _is_beam, _omega_max, timed_simulation,
-                     configure, errors, run_config)
+                     configure, errors, mode_step, run_config)
 
 __all__ = ["Config", "Ladder", "Run", "Advice", "CostReport", "Scaling", "cost", "cost_scaling", "run_config",
            "configure", "errors", "machine_info", "OUTPUTS", "EXPLICIT_METHODS", "IMPLICIT_METHODS"]
@@ -88,7 +95,8 @@ __all__ = ["Config", "Ladder", "Run", "Advice", "CostReport", "Scaling", "cost",
 
 def cost(scene: Scene, tolerance: float | None = None, output: str = "peak", *, ladder: Ladder | None = None,
          quick: bool = False, repeats: int = 3, jobs: int | None = None, scaling: bool = True,
-         scaling_modes=None, verify: bool = True, clock: str = "wall", log=None) -> CostReport:
+         scaling_modes=None, verify: bool = True, clock: str = "wall", log=None,
+         stop: StopFlag | None = None) -> CostReport:
     """What accuracy costs in time: the fidelity ladder of a time scene (module docstring).
 
     Parameters
@@ -120,12 +128,22 @@ def cost(scene: Scene, tolerance: float | None = None, output: str = "peak", *, 
         steadier measure on a shared machine).
     log : callable, optional
         Receives one-line progress messages (e.g. ``print``).
+    stop : StopFlag, optional
+        A flag of the caller's to share: a stop signal (Ctrl-C, SIGTERM, SIGHUP)
+        sets it and ends the ladder early (``report.stop_signal``).
 
     Returns
     -------
     CostReport
         Every run with its errors [relative] and times [s], the reference and its
-        uncertainty, the advice; ``.write(folder)`` writes its files.
+        uncertainty, the advice, the kernels compiled before the first run
+        (``kernels``); ``.write(folder)`` writes its files.
+
+    Raises
+    ------
+    Interrupted
+        A stop signal arrived before the reference run had finished: there is
+        nothing to compare (the kernels compiled so far stay in the kernel cache).
     """
     if scene.kind != "time":
         raise ValueError(f"scene {scene.name!r} is a {scene.kind} scene: the cost ladder needs a time scene")
@@ -140,9 +158,50 @@ def cost(scene: Scene, tolerance: float | None = None, output: str = "peak", *, 
     t_start = time.perf_counter()
     machine = machine_info()
     ticks = _cpu_ticks()
+    scaled_modes = _scaling_modes(scene, scaling_modes or ladder.scaling_modes) if scaling else None
+    with stop_requests(stop) as stop:
+        # every kernel first, in the workers: no pilot or timed run may contain a compile
+        kernels = prepare_kernels(_kernel_scenes(scene, ladder, scaled_modes or ()), jobs, log=say, stop=stop)
+        say(kernels.text())
+        full = ladder
+        try:
+            ladder, notes, dropped = _choose_reference(scene, ladder, say, stop)
+        except Interrupted as e:
+            raise Interrupted(e.signum, "while choosing the reference (its pilot runs); nothing was measured "
+                                        "and nothing written") from None
+        runs, scaled, stopped = _run_ladder(scene, ladder, repeats, jobs, scaled_modes, say, stop, notes)
+        runs += _dropped_runs(full, dropped)
+        runs.sort(key=_run_key)
+        machine["steal"] = _steal(ticks, _cpu_ticks())
+        try:
+            machine["load_average_1min_end"] = os.getloadavg()[0]
+        except OSError:
+            pass
+        report = CostReport(scene, ladder, runs, repeats, jobs, machine, clock=clock, notes=notes,
+                            stop_signal=stopped, kernels=kernels)
+        _score(report)
+        Om = report.reference.Omega_max if np.isfinite(report.reference.Omega_max) else 0.0
+        for (nx, ny) in sorted({(r.config.Nx, r.config.Ny) for r in runs}, key=lambda m: m[0] * m[1]):
+            report.omega_max[f"{nx}x{ny}"] = _omega_max(scene, Config("hoc", nx, ny, "dop853", 1e-3), Om)
+        report.scaling = scaled
+        if tolerance is not None:
+            report.advice = report.cheapest(tolerance, output)
+            if verify and not stop:
+                _verify(report, stop)
+        if stop and report.stop_signal is None:      # a stop signal while the ladder was finishing
+            report.stop_signal = stop.signum
+    report.elapsed = time.perf_counter() - t_start
+    return report
+
+
+def _run_ladder(scene: Scene, ladder: Ladder, repeats: int, jobs: int, scaling_modes, say,
+                stop: StopFlag, notes: list) -> tuple[list[Run], Scaling | None, int | None]:
+    """The reference chain, the same-model runs, the mode chains, the tolerance sweep
+    (and the cost scaling), ``jobs`` at a time.  Returns (runs, scaling, the signal
+    that stopped the ladder early or None).
+
+    Raises :class:`Interrupted` when a stop signal arrives before the reference run finished."""
     budget, pilot = ladder.budget, ladder.pilot
-    full = ladder
-    ladder, notes, dropped = _choose_reference(scene, ladder, say)
     refs = ladder.reference_configs()
     tasks = [("ref", scene, cfg, role, repeats if role == "reference" else 1, budget, ladder.ref_limit)
              for role, cfg in refs.items()]
@@ -151,65 +210,81 @@ def cost(scene: Scene, tolerance: float | None = None, output: str = "peak", *, 
     sweep = [c for c in ladder.sweep_configs() if not any(c in ch for ch in chains)]
     tasks += [("chain", scene, ch, "ladder", repeats, budget, pilot) for ch in chains]
     tasks += [("one", scene, cfg, "ladder", repeats, budget, pilot) for cfg in sweep]
-    if scaling:
-        tasks.insert(3, ("scaling", scene, {"orders": ladder.orders, "modes": scaling_modes or ladder.scaling_modes},
-                         "", 0, None, 0))
+    if scaling_modes is not None:
+        tasks.insert(3, ("scaling", scene, {"orders": ladder.orders, "modes": scaling_modes}, "", 0, None, 0))
     say(f"cost ladder of {scene.name}: {len(sweep) + sum(map(len, chains))} configurations and "
         f"{len(refs) + len(ladder.model_ref_configs())} reference runs, reference {refs['reference'].label}, "
         f"budget {budget:g} s per run, repeats {repeats}, jobs {jobs}")
-
     runs: list[Run] = []
-    scaled = None
+    scaled = []
     total = sum(len(t[2]) if t[0] == "chain" else 1 for t in tasks if t[0] != "scaling")
-    stopped = None                      # the signal that ended the ladder early, if any
 
     def take(out):
-        nonlocal scaled
         if isinstance(out, Scaling):
-            scaled = out
+            scaled.append(out)
             return
         for r in out:
             runs.append(r)
             say(f"  [{len(runs)}/{total}] {r.role:9s} {r.config.label:36s} {r.status:8s} "
                 f"{_g(r.wall)} s" + (f"  ({r.message[:70]})" if r.status != "ok" else ""))
 
+    stopped = None
     try:
-        run_tasks(_task, tasks, jobs, on_result=lambda _, out: take(out))
-    except (KeyboardInterrupt, Interrupted) as e:
-        stopped = getattr(e, "signum", signal.SIGINT)
+        run_tasks(_task, tasks, jobs, on_result=lambda _, out: take(out), stop=stop)
+    except Interrupted as e:
+        stopped = e.signum
         if not any(r.role == "reference" for r in runs):
             raise Interrupted(stopped, "before the reference run of the cost ladder finished; "
                               "nothing to compare, nothing written") from None
         notes.append(f"stopped by {signal_name(stopped)} after {len(runs)} of {total} runs: the ladder "
                      "is incomplete (the runs shown are the ones that finished)")
         say(notes[-1])
+    return runs, (scaled[0] if scaled else None), stopped
 
-    for m, est in dropped:          # the mode ladder above the reference: shown, not run
+
+def _dropped_runs(full: Ladder, dropped: list) -> list[Run]:
+    """The mode ladder above the reference: shown as skipped, not run."""
+    out = []
+    for m, est in dropped:
         for ch in full.mode_chains():
             for cfg in ch:
                 if (cfg.Nx, cfg.Ny) == m:
-                    runs.append(Run(cfg, status="skipped", estimate=float("nan"),
-                                    message=f"above the reference modes: a {full.reference_order} {m[0]}x{m[1]} reference was estimated "
-                                            f"at {_g(est)} s > ref_budget {full.ref_budget:g} s"))
-    runs.sort(key=_run_key)
-    machine["steal"] = _steal(ticks, _cpu_ticks())
+                    out.append(Run(cfg, status="skipped", estimate=float("nan"),
+                                   message=f"above the reference modes: a {full.reference_order} {m[0]}x{m[1]} "
+                                           f"reference was estimated at {_g(est)} s > ref_budget "
+                                           f"{full.ref_budget:g} s"))
+    return out
+
+
+def _verify(report: CostReport, stop: StopFlag) -> None:
+    """Re-run the advice (:meth:`CostReport.verify`); a stop signal meanwhile leaves it unverified."""
     try:
-        machine["load_average_1min_end"] = os.getloadavg()[0]
-    except OSError:
-        pass
-    report = CostReport(scene, ladder, runs, repeats, jobs, machine, clock=clock, notes=notes,
-                        stop_signal=stopped)
-    _score(report)
-    Om = report.reference.Omega_max if np.isfinite(report.reference.Omega_max) else 0.0
-    for (nx, ny) in sorted({(r.config.Nx, r.config.Ny) for r in runs}, key=lambda m: m[0] * m[1]):
-        report.omega_max[f"{nx}x{ny}"] = _omega_max(scene, Config("hoc", nx, ny, "dop853", 1e-3), Om)
-    report.scaling = scaled
-    if tolerance is not None:
-        report.advice = report.cheapest(tolerance, output)
-        if verify and stopped is None:
-            report.verify(report.advice)
-    report.elapsed = time.perf_counter() - t_start
-    return report
+        report.verify(report.advice, stop=stop)
+    except Interrupted as e:
+        report.notes.append(f"stopped by {signal_name(e.signum)} while re-running the advised configuration: "
+                            "the advice is not verified")
+
+
+def _scaling_modes(scene: Scene, modes) -> tuple:
+    """The mode counts of the cost scaling (default: a beam's or a plate's range)."""
+    if modes is not None:
+        return tuple(tuple(m) for m in modes)
+    if _is_beam(scene):
+        return tuple((n, 1) for n in (2, 4, 6, 8, 12, 16))
+    return ((1, 1), (2, 2), (3, 3), (3, 4), (4, 4), (5, 5), (6, 6), (7, 7), (8, 8))
+
+
+def _kernel_scenes(scene: Scene, ladder: Ladder, scaling_modes) -> list[Scene]:
+    """One scene per kernel the ladder may run: every order at every mode count of
+    the ladder (and the sweep's), the reference order one mode step above each
+    reference candidate, and the cost scaling's mode counts."""
+    J = lambda m: m[0] * m[1]  # noqa: E731
+    modes = set(ladder.modes) | {tuple(ladder.sweep_modes)} | set(scaling_modes)
+    pairs = {(o, m) for o in ladder.orders for m in modes}
+    ref = ladder.reference_order
+    pairs |= {(ref, mode_step(m)) for m in set(ladder.modes) | {tuple(ladder.sweep_modes)}
+              if J(m) >= J(ladder.sweep_modes)}
+    return [configure(scene, Config(o, m[0], m[1], "dop853", ladder.ref_rtol)) for o, m in sorted(pairs)]
 
 
 def _task(args):
@@ -225,19 +300,19 @@ def _task(args):
     return [run_config(scene, payload, role=role, repeats=repeats, budget=budget, pilot=pilot)]
 
 
-def _estimate(scene: Scene, cfg: Config, pilot: float, guard: float | None) -> float:
+def _estimate(scene: Scene, cfg: Config, pilot: float, guard: float | None, stop: StopFlag) -> float:
     """Wall time of a full run estimated from a pilot over the first ``pilot`` of
     the interval (inf when the pilot is stopped by ``guard`` or does not finish)."""
     n_p = max(3, int(round((scene.time.n_out - 1) * pilot)) + 1)
     t_p = scene.time.t_end * (n_p - 1) / (scene.time.n_out - 1)
-    timed = timed_simulation(configure(scene, cfg, t_end=t_p, n_out=n_p), guard=guard)
+    timed = timed_simulation(configure(scene, cfg, t_end=t_p, n_out=n_p), guard=guard, stop=stop)
     res = timed.result
     if timed.over or res.status != "ok":
         return float("inf")
     return res.wall_time * scene.time.t_end / t_p
 
 
-def _choose_reference(scene: Scene, ladder: Ladder, say) -> tuple[Ladder, list[str], list]:
+def _choose_reference(scene: Scene, ladder: Ladder, say, stop: StopFlag) -> tuple[Ladder, list[str], list]:
     """The reference's method (cheapest of ``ref_methods`` unless given) and
     modes (the largest of the ladder whose estimate fits ``ref_budget``).
     Returns the ladder with ``ref_method`` set and ``modes`` cut at the
@@ -254,7 +329,7 @@ def _choose_reference(scene: Scene, ladder: Ladder, say) -> tuple[Ladder, list[s
     notes, chosen, best, est_chosen = [], cands[-1], methods[0], float("nan")
     estimates = {}
     for m in cands:
-        ests = {meth: _estimate(scene, Config(order, m[0], m[1], meth, ladder.ref_rtol), ladder.pilot, guard)
+        ests = {meth: _estimate(scene, Config(order, m[0], m[1], meth, ladder.ref_rtol), ladder.pilot, guard, stop)
                 for meth in methods}
         meth = min(ests, key=ests.get)
         estimates[m] = ests[meth]
@@ -323,10 +398,7 @@ def cost_scaling(scene: Scene, orders=ORDERS, modes=None) -> Scaling:
     """Right-hand-side time, coefficient setup time and memory versus J per order."""
     from derive import coefficients as DC
 
-    beam = _is_beam(scene)
-    if modes is None:
-        modes = [(n, 1) for n in (2, 4, 6, 8, 12, 16)] if beam else \
-            [(1, 1), (2, 2), (3, 3), (3, 4), (4, 4), (5, 5), (6, 6), (7, 7), (8, 8)]
+    modes = _scaling_modes(scene, modes)
     motion = "prescribed" if scene.motion.prescribed else "free"
     rows = []
     for order in orders:

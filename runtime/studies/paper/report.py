@@ -38,6 +38,8 @@ import numpy as np
 
 from . import values as PV
 from ..._version import __version__
+from ...plumbing.signals import Interrupted, StopFlag, stop_requests
+from ..execution import KernelStage, prepare_kernels, run_tasks
 
 __all__ = ["Row", "PaperReport", "paper_report", "ABOUT_REL", "ABOUT_GAMMA", "AGREE_CLOSE", "QUICK_T_END"]
 
@@ -118,7 +120,20 @@ class PaperReport:
         return next(s for s in self.sections if s.key == key)
 
     def row(self, section: str, item_start: str) -> Row:
-        """The first row of ``section`` whose item starts with ``item_start``."""
+        """The first row of ``section`` whose item starts with ``item_start``.
+
+        Parameters
+        ----------
+        section : str
+            Key of the section (``table1``, ``fig2``, ..., ``fig7_10``).
+        item_start : str
+            The start of the row's item text.
+
+        Returns
+        -------
+        Row
+            The row (StopIteration when there is none).
+        """
         return next(r for r in self.section(section).rows if r.item.startswith(item_start))
 
     @property
@@ -139,6 +154,7 @@ class PaperReport:
                                                   if self.quick else ""),
                f"- date: {m['date']}; wall time {m['wall_time_s']:.1f} s ({m['jobs']} parallel job"
                f"{'s' if m['jobs'] != 1 else ''})",
+               f"- {m['kernels']['text']}",
                f"- machine: {m['machine']['cpu']}, {m['machine']['cores']} usable cores, {m['platform']}",
                f"- software: rotplate {m['version']}" + (f" (commit {m['commit'][:12]}"
                                                          + (", with local changes" if m.get('dirty') else "") + ")"
@@ -171,7 +187,18 @@ class PaperReport:
 
     # -- files --------------------------------------------------------------
     def write(self, out_dir) -> list[str]:
-        """``report.md``, the figures and ``summary.json`` into ``out_dir`` as one set."""
+        """``report.md``, the figures and ``summary.json`` into ``out_dir`` as one set.
+
+        Parameters
+        ----------
+        out_dir : str or path-like
+            The output folder.
+
+        Returns
+        -------
+        list of str
+            The names of the files written, in ``out_dir``.
+        """
         from ...io.outdir import ResultDir
         from ...io.jsonfile import dumps
         with ResultDir(out_dir) as rd:
@@ -183,7 +210,21 @@ class PaperReport:
 
     def write_docs(self, md_path, figures_dir) -> list[Path]:
         """The report as ``md_path`` with its figures (and ``summary.json``) in
-        ``figures_dir`` (one set), linked relative to the Markdown file."""
+        ``figures_dir`` (one set), linked relative to the Markdown file.
+
+        Parameters
+        ----------
+        md_path : str or path-like
+            The Markdown file written (e.g. ``docs/paper.md``).
+        figures_dir : str or path-like
+            The folder of the figures and ``summary.json`` (e.g.
+            ``docs/figures/paper``).
+
+        Returns
+        -------
+        list of Path
+            ``[md_path, figures_dir]``.
+        """
         from ...io.files import write_text
         md_path, figures_dir = Path(md_path), Path(figures_dir)
         self.write(figures_dir)
@@ -232,39 +273,45 @@ def _physics_key(scene) -> str:
     return json.dumps(d, sort_keys=True)
 
 
-def _simulate(scene):
+def _task(job):
+    """Worker entry (module level: picklable): a time scene's run, or a modal case's sweep."""
+    kind, what = job
+    if kind == "modal":
+        from ...vibration.modal import modal
+        return modal(_load(PV.MODAL_CASES[what]))
     from ...transient.simulate import simulate
-    return simulate(scene, command="rotplate paper")
+    return simulate(what, command="rotplate paper")
 
 
-def _run_all(scenes: dict, jobs: int, modal_work, log) -> tuple[dict, object]:
-    """Simulate ``scenes`` ({key: Scene}), identical physics once, ``jobs`` at a
-    time; ``modal_work()`` runs in this process meanwhile.  Returns ({key:
-    Result}, modal_work's value)."""
+def _run_all(scenes: dict, jobs: int, log, stop: StopFlag) -> tuple[dict, dict]:
+    """Simulate ``scenes`` ({key: Scene}), identical physics once, and sweep the
+    modal cases, ``jobs`` at a time in worker processes.  Returns ({key: Result},
+    {case: ModalResult}).
+
+    Raises :class:`Interrupted` (saying how many had finished) on a stop signal."""
     unique: dict[str, object] = {}
     for key, sc in scenes.items():
         unique.setdefault(_physics_key(sc), sc)
     order = sorted(unique.items(), key=lambda kv: -kv[1].time.t_end * kv[1].modes.J)  # long ones first
+    jobs_list = [("time", sc) for _, sc in order] + [("modal", case) for case in PV.MODAL_CASES]
     done: dict[str, object] = {}
-    if jobs <= 1:
-        modal = modal_work()
-        for k, sc in order:
-            done[k] = _simulate(sc)
-            log(f"  {sc.name}: {done[k].status}, {done[k].wall_time:.2f} s")
-    else:
-        import concurrent.futures as cf
 
-        from ..execution import local_pool
-        with local_pool(jobs) as pool:
-            futures = {pool.submit(_simulate, sc): k for k, sc in order}
-            modal = modal_work()
-            for f in cf.as_completed(futures):
-                k = futures[f]
-                done[k] = f.result()
-                log(f"  {done[k].scene.name}: {done[k].status}, {done[k].wall_time:.2f} s")
+    def finished(i, value):
+        kind, what = jobs_list[i]
+        done[i] = value
+        log(f"  {value.scene.name}: {value.status}, {value.wall_time:.2f} s" if kind == "time" else
+            f"  {value.name}: {value.gamma.size} spins, {len(value.events)} veering events")
+
+    try:
+        values = run_tasks(_task, jobs_list, jobs, on_result=finished, stop=stop)
+    except Interrupted as e:
+        raise Interrupted(e.signum, f"after {len(done)} of {len(jobs_list)} runs and sweeps: the report needs "
+                                    "all of them; nothing was written") from None
+    results = {k: v for (k, _), v in zip(order, values)}
+    modal = {case: v for (_, case), v in zip(jobs_list[len(order):], values[len(order):])}
     out = {}
     for key, sc in scenes.items():
-        res = done[_physics_key(sc)]
+        res = results[_physics_key(sc)]
         if res.scene.name != sc.name:          # same physics under another name: the same numbers
             import copy
             res = copy.copy(res)
@@ -273,18 +320,13 @@ def _run_all(scenes: dict, jobs: int, modal_work, log) -> tuple[dict, object]:
     return out, modal
 
 
-def _modal_results(quick: bool):
-    from ...vibration.modal import modal
-    return {case: modal(_load(name)) for case, name in PV.MODAL_CASES.items()}
-
-
 # ---------------------------------------------------------------------------
 # The report
 # ---------------------------------------------------------------------------
 
 
 def paper_report(quick: bool = False, jobs: int | None = None, fmt: str = "png", dpi: int = 300,
-                 log=None, command: str = "rotplate paper") -> PaperReport:
+                 log=None, command: str = "rotplate paper", stop: StopFlag | None = None) -> PaperReport:
     """Run the paper's cases and set each result beside the value the paper prints.
 
     Parameters
@@ -301,6 +343,10 @@ def paper_report(quick: bool = False, jobs: int | None = None, fmt: str = "png",
         Receives one-line progress messages.
     command : str
         The command line recorded in the report.
+    stop : StopFlag, optional
+        A flag of the caller's to share: a stop signal (Ctrl-C, SIGTERM, SIGHUP)
+        sets it, and the report stops at once (the kernels compile and the scenes
+        run in worker processes, which are killed).
 
     Returns
     -------
@@ -308,8 +354,13 @@ def paper_report(quick: bool = False, jobs: int | None = None, fmt: str = "png",
         Table 1 and Figs. 2-10 regenerated with the paper's values, differences
         and criteria; ``.write(folder)`` writes ``report.md``, its figures and
         ``summary.json``.
+
+    Raises
+    ------
+    Interrupted
+        A stop signal arrived; its text says at which stage and what was kept
+        (compiled kernels stay in the kernel cache; no report is made).
     """
-    from ...plots.figures import figure_bytes
     from ...plumbing.threads import usable_cores
 
     say = log or (lambda *_: None)
@@ -321,7 +372,20 @@ def paper_report(quick: bool = False, jobs: int | None = None, fmt: str = "png",
         scenes["fig5_plate_mu0"] = _scene("fig5_plate", False, {"plate.mu": 0.0, "scene.name": "fig5_plate_mu0"})
     say(f"paper: {len(scenes)} time scenes ({'quick' if quick else 'the paper settings'}), "
         f"{len(PV.MODAL_CASES)} modal sweeps, {jobs} job{'s' if jobs != 1 else ''}")
-    runs, modal = _run_all(scenes, jobs, lambda: _modal_results(quick), say)
+    with stop_requests(stop) as stop:
+        kernels = prepare_kernels(scenes.values(), jobs, eigensolver=True, log=say, stop=stop)
+        say(kernels.text())
+        runs, modal = _run_all(scenes, jobs, say, stop)
+        sections, figures = _sections(runs, modal, quick, fmt, dpi, stop)
+    made = _made(command, jobs, time.perf_counter() - t0, kernels)
+    say(f"paper: done in {made['wall_time_s']:.1f} s")
+    return PaperReport(sections, figures, made, quick=quick)
+
+
+def _sections(runs: dict, modal: dict, quick: bool, fmt: str, dpi: int, stop: StopFlag):
+    """The report's sections and their figures ({file name: bytes}); a stop signal
+    meanwhile ends the drawing at the next section (:class:`Interrupted`)."""
+    from ...plots.figures import figure_bytes
     figures: dict[str, bytes] = {}
 
     def fig(name: str, figure) -> str:
@@ -329,23 +393,28 @@ def paper_report(quick: bool = False, jobs: int | None = None, fmt: str = "png",
         figures[fname] = figure_bytes(figure, fmt, dpi)
         return fname
 
-    sections = [_settings(runs, modal, quick), _table1(modal["table1"]),
-                _fig2(runs, fig, quick), _fig3a(runs, fig, quick), _fig3b(runs, fig, quick),
-                _fig4(runs, fig, quick), _fig5(runs, fig, quick),
-                _fig6(modal["fig6"], fig), _fig7_10(modal["fig6"], fig), _runs(runs, modal)]
-    made = _made(command, jobs, time.perf_counter() - t0)
-    say(f"paper: done in {made['wall_time_s']:.1f} s")
-    return PaperReport(sections, figures, made, quick=quick)
+    makers = [lambda: _settings(runs, modal, quick), lambda: _table1(modal["table1"]),
+              lambda: _fig2(runs, fig, quick), lambda: _fig3a(runs, fig, quick), lambda: _fig3b(runs, fig, quick),
+              lambda: _fig4(runs, fig, quick), lambda: _fig5(runs, fig, quick),
+              lambda: _fig6(modal["fig6"], fig), lambda: _fig7_10(modal["fig6"], fig), lambda: _runs(runs, modal)]
+    sections = []
+    for make in makers:
+        if stop:
+            raise Interrupted(stop.signum, "while drawing the figures (every run had finished, but the report "
+                                           "needs all its figures); nothing was written")
+        sections.append(make())
+    return sections, figures
 
 
-def _made(command: str, jobs: int, wall: float) -> dict:
+def _made(command: str, jobs: int, wall: float, kernels: KernelStage) -> dict:
     import matplotlib
     import scipy
 
     from ...io.provenance import machine, source_revision
     rev = source_revision() or {}
     return {"command": command, "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
-            "wall_time_s": wall, "jobs": jobs, "machine": machine(), "platform": platform.platform(),
+            "wall_time_s": wall, "jobs": jobs, "kernels": {**kernels.as_dict(), "text": kernels.text()},
+            "machine": machine(), "platform": platform.platform(),
             "version": __version__, "commit": rev.get("commit"), "dirty": rev.get("dirty"),
             "software": {"Python": platform.python_version(), "NumPy": np.__version__, "SciPy": scipy.__version__,
                          "matplotlib": matplotlib.__version__}}
@@ -550,7 +619,9 @@ def _fig4(runs, fig, quick) -> Section:
                       f"largest residual {pb['value']:.2g} of max(T + U)", criterion=f"<= {pb['bound']:g}",
                       agrees=pb["passed"], source="-", value=pb["value"]))
     name = fig("fig4", free_phase_figure(r, tf))
-    s.figures.append((name, f"Fig. 4 regenerated: T, U and T + U for t >= {tf:g} s; below, their relative drift"))
+    s.figures.append((name, f"Fig. 4 regenerated: T, U and T + U for t >= {tf:g} s (T and U as their mean and range "
+                            "over two periods of U), a zoom on the first three periods, and the relative drift of "
+                            "T + U and of the hub momentum"))
     name = fig("fig4_energy", energy_figure(r))
     s.figures.append((name, "the whole run: energies and the work of the hub torque (integrated with the motion); "
                             "below, the power-balance residual"))
