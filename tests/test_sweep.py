@@ -391,23 +391,14 @@ def test_sweep_on_a_scheduler_and_worker_started_as_processes(tmp_path):
 # pictures and modal sweeps
 
 
-def test_campbell_crossings_are_where_a_locus_meets_an_excitation_line():
-    from runtime.plots.sweep import campbell_crossings
-    rpm = np.linspace(0.0, 600.0, 7)
-    hz = np.column_stack([np.full(7, 5.0), 2.0 + rpm / 60.0 * 0.5])      # a flat and a rising locus
-    xs = campbell_crossings(rpm, hz, 2)
-    found = {(n, k): (r, f) for n, k, r, f in xs}
-    assert found[(1, 1)] == pytest.approx((300.0, 5.0)) and found[(2, 1)] == pytest.approx((150.0, 5.0))
-    assert found[(1, 2)] == pytest.approx((240.0, 4.0))                 # 2 + 0.5 x = x at x = 4 Hz
-    assert found[(2, 2)] == pytest.approx((80.0, 80.0 / 30.0))
-
-
 def test_a_modal_sweep_over_spin_gives_the_modal_frequencies_and_a_campbell_diagram(tmp_path, client):
     sw = load_sweep(ROOT / "scenes" / "sweep_campbell.toml",
                     changes={"sweep.axis": [{"field": "modal.Omega", "values": [0.0, 50.0, 100.0]}],
                              "modes.Nx": 3, "modes.Ny": 4})
     res = runtime.sweep(sw, client, out=tmp_path / "out")
     assert res.status == "complete" and (tmp_path / "out" / "campbell.png").exists()
+    crossings = (tmp_path / "out" / "campbell_crossings.csv").read_text()
+    assert crossings.startswith("rpm,frequency_Hz,mode,family,order\n")
     table = pd.read_csv(tmp_path / "out" / "points.csv")
     alone = runtime.modal(sw.points[1].scene)                         # the same point, run alone
     assert sw.points[1].scene.modal.Omega == (50.0,)

@@ -14,28 +14,28 @@ Time-domain sweeps (the response is the peak tip deflection):
 Modal sweeps:
 
 * over ``modal.Omega`` (spins in rad/s, one per point): ``campbell.<fmt>``,
-  frequencies in Hz against spin in rpm with the excitation lines 1P..nP and
-  their crossings with the frequencies marked (resonance candidates);
+  the Campbell diagram of :func:`runtime.plots.modal.plot_campbell` (the
+  MAC-tracked curves named by family, the engine orders 1P..nP and their
+  crossings, which the study computes: ``runtime.vibration.campbell.sweep_campbell``);
 * over any other field with a sweep in ``gamma`` at each point:
   ``veering_map.<fmt>``, the veering events (their ``gamma``) against the
   parameter, mild and abrupt veering and exact crossings told apart.
 
 ``<fmt>`` and the resolution are the sweep's ``[output] format`` and ``dpi``.
 The figures are drawn from the sweep's table (and, for a response against a
-hub speed, the body's first natural frequency, which the study computes):
-nothing is computed here.
+hub speed, the body's first natural frequency, and for a sweep over spin the
+Campbell diagram's data, which the study computes): nothing is computed here.
 """
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
 from derive.effects import ORDERS
 
 from .figures import COLUMN, figure_bytes, new_figure, style
+from .modal import plot_campbell
 
-__all__ = ["sweep_figures", "campbell_crossings", "field_label", "DEPARTURES", "SPIN_FIELDS"]
+__all__ = ["sweep_figures", "field_label", "DEPARTURES", "SPIN_FIELDS"]
 
 #: Statuses of points whose run reached its end (an "invalid" one is drawn: its value is the model's).
 FINISHED = ("ok", "invalid")
@@ -62,14 +62,16 @@ def _numeric(axis) -> bool:
     return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in axis.values)
 
 
-def sweep_figures(result, first_frequency: float | None = None) -> dict[str, bytes]:
+def sweep_figures(result, first_frequency: float | None = None, campbell=None) -> dict[str, bytes]:
     """The pictures that fit the sweep ``result`` (a :class:`runtime.studies.sweep.SweepResult`),
     as ``{file name: bytes}`` in the sweep's format; ``first_frequency`` [rad/s]: the
-    body's first natural frequency at rest, drawn on a response against a hub speed."""
+    body's first natural frequency at rest, drawn on a response against a hub speed;
+    ``campbell``: the :class:`runtime.vibration.campbell.CampbellData` of a sweep over spin."""
     sw = result.sweep
     df = result.to_dataframe()
     with style():
-        figures = _modal_figures(sw, df) if sw.base.kind == "modal" else _time_figures(sw, df, first_frequency)
+        figures = _modal_figures(sw, df, campbell) if sw.base.kind == "modal" else \
+            _time_figures(sw, df, first_frequency)
     return {f"{name}.{sw.format}": figure_bytes(fig, sw.format, sw.dpi) for name, fig in figures.items()}
 
 
@@ -216,59 +218,15 @@ def _departure(sw, sel, ref, params, order, reference):
 # modal sweeps
 
 
-def _modal_figures(sw, df) -> dict:
+def _modal_figures(sw, df, campbell) -> dict:
     if len(sw.axes) != 1:
         return {}
     axis = sw.axes[0]
-    if axis.field == "modal.Omega" and "nu_1_hz" in df.columns:
-        return {"campbell": _campbell(sw, df)}
+    if campbell is not None:
+        return {"campbell": plot_campbell(campbell, title=f"{sw.name}: Campbell diagram")}
     if _numeric(axis) and (df["n_spins"] > 1).all():
         return {"veering_map": _veering_map(sw, df, axis)}
     return {}
-
-
-def campbell_crossings(rpm: np.ndarray, hz: np.ndarray, n_max: int) -> list[tuple[int, int, float, float]]:
-    """Where frequency locus k (Hz, against spin in rpm) meets the excitation line
-    ``n P``: ``f = n rpm / 60``.  Returns ``[(n, k, rpm, Hz)]`` by linear
-    interpolation between the swept spins."""
-    out = []
-    for n in range(1, n_max + 1):
-        line = n * rpm / 60.0
-        for k in range(hz.shape[1]):
-            d = hz[:, k] - line
-            for i in np.flatnonzero(d == 0.0):              # on a swept spin exactly
-                out.append((n, k + 1, float(rpm[i]), float(hz[i, k])))
-            for i in np.flatnonzero(np.sign(d[:-1]) * np.sign(d[1:]) < 0):
-                s = d[i] / (d[i] - d[i + 1])
-                r = rpm[i] + s * (rpm[i + 1] - rpm[i])
-                out.append((n, k + 1, float(r), float(n * r / 60.0)))
-    return out
-
-
-def _campbell(sw, df):
-    df = df.sort_values("modal.Omega")
-    rpm = df["modal.Omega"].to_numpy(float) * 60.0 / (2 * math.pi)
-    cols = sorted((c for c in df.columns if c.startswith("nu_") and c.endswith("_hz")),
-                  key=lambda c: int(c.split("_")[1]))
-    hz = df[cols].to_numpy(float)
-    fig, ax = new_figure(COLUMN, 3.0)
-    for k in range(hz.shape[1]):
-        ax.plot(rpm, hz[:, k], "-", lw=1.1, label=f"mode {k + 1}" if k < 8 else None)
-    top = float(np.nanmax(hz)) * 1.05
-    n_max = int(math.ceil(top / (rpm[-1] / 60.0))) if rpm[-1] > 0 else 0
-    n_max = min(max(n_max, 1), 40)
-    for n in range(1, n_max + 1):
-        ax.plot(rpm, n * rpm / 60.0, color="0.6", lw=0.6, ls="--", zorder=0)
-        r_end = min(rpm[-1], top * 60.0 / n)
-        ax.text(r_end, n * r_end / 60.0, f"{n}P", fontsize=6, color="0.4", ha="left", va="bottom")
-    xs = campbell_crossings(rpm, hz, n_max)
-    if xs:
-        ax.plot([x[2] for x in xs], [x[3] for x in xs], "o", mfc="none", mec="#D55E00", ms=4,
-                label=f"crossings with nP ({len(xs)})")
-    ax.set(xlim=(rpm[0], rpm[-1]), ylim=(0, top), xlabel="spin [rpm]", ylabel="natural frequency [Hz]",
-           title=f"{sw.name}: Campbell diagram")
-    ax.legend(fontsize=6, ncol=2, loc="upper left")
-    return fig
 
 
 def _veering_map(sw, df, axis):

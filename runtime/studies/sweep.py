@@ -18,6 +18,8 @@ Output folder (``--out`` or the sweep's ``output.dir``)::
     points/<id>/        each point's full result (its own scene.toml, summary.json, ...),
                         <id> a hash of the point's validated scene, its output settings included
     *.png               the sweep's pictures (runtime.plots.sweep), when every point has a result
+    campbell_crossings.csv  a sweep over modal.Omega: the Campbell diagram's crossings
+                        (runtime.vibration.campbell: rpm, frequency_Hz, mode, family, order)
 
 The folder is appended to point by point, not swapped in whole: a sweep may
 run for days and a ``kill -9`` must not lose the points it finished.  Each
@@ -917,9 +919,14 @@ class _Driver:
         figures = {}
         if r.status == "complete":
             self._keep_only(ids)
+            from ..vibration.campbell import sweep_campbell
+            from ..vibration.output import crossings_csv
+            diagram = sweep_campbell(sw)             # None unless the sweep is over modal.Omega alone
             if sw.plots:
                 from ..plots.sweep import sweep_figures
-                figures = sweep_figures(r, _first_frequency(sw))
+                figures = sweep_figures(r, _first_frequency(sw), diagram)
+            if diagram is not None:
+                figures["campbell_crossings.csv"] = crossings_csv(diagram)
         r.figures = list(figures)           # listed before they are written: the folder stays owned
         _save_text(self.out / MARKER, dumps(self._summary(r.status)))
         for name, data in figures.items():
