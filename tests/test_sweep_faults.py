@@ -1,8 +1,7 @@
 """A sweep where the world around it goes wrong, through the real command line and
 real processes: folders of other files, limits, scheduler addresses that are
 no scheduler, Ctrl-C on a local cluster, and the library called from a plain
-script, a guarded script and code read from standard input (as a notebook
-runs it)."""
+script, a guarded script, code read from standard input and a Jupyter kernel."""
 from __future__ import annotations
 
 import contextlib
@@ -194,6 +193,35 @@ def test_the_library_runs_from_a_plain_script_a_guarded_script_and_code_from_sta
         assert "Traceback" not in stderr and stderr.strip() == "", (name, stderr)
         table = pd.read_csv(tmp_path / name / "points.csv")
         assert table["status"].tolist() == ["ok", "ok"]
+
+
+def test_the_library_runs_in_a_jupyter_kernel(tmp_path):
+    """The same code in a Jupyter kernel (what a notebook cell runs): the sweep completes,
+    nothing is printed on the cell's error stream, and a progress bar is allowed."""
+    manager = pytest.importorskip("jupyter_client.manager")
+    pytest.importorskip("ipykernel")
+    sweep = str(_sweep_file(tmp_path))
+    km, kc = manager.start_new_kernel(kernel_name="python3", cwd=str(tmp_path), env=_env())
+    streams: dict[str, list[str]] = {"stdout": [], "stderr": []}
+    errors: list[str] = []
+
+    def output(msg):
+        kind, content = msg["header"]["msg_type"], msg["content"]
+        if kind == "stream":
+            streams[content["name"]].append(content["text"])
+        elif kind == "error":
+            errors.append("\n".join(content["traceback"]))
+
+    try:
+        reply = kc.execute_interactive(SCRIPT.format(sweep=sweep, out=str(tmp_path / "nb")), timeout=180,
+                                       output_hook=output)
+    finally:
+        kc.stop_channels()
+        km.shutdown_kernel(now=True)
+    assert reply["content"]["status"] == "ok" and not errors, errors
+    assert "".join(streams["stdout"]).strip() == "complete 2", streams
+    assert "Traceback" not in "".join(streams["stderr"]) and "Warning" not in "".join(streams["stderr"]), streams
+    assert pd.read_csv(tmp_path / "nb" / "points.csv")["status"].tolist() == ["ok", "ok"]
 
 
 @pytest.mark.skipif(importlib.util.find_spec("bokeh") is None, reason="the dashboard needs bokeh")

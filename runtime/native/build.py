@@ -241,7 +241,10 @@ def _build_folder(what: str, cache: Path, files: dict):
     if not _compiler_available():
         raise KernelBuildError("no C compiler found: the kernels are compiled on first use; "
                                "install one (e.g. `apt-get install gcc`) or set CC")
-    print(f"rotplate: compiling {what} (first use; cached in {cache})", file=sys.stderr)
+    # on a terminal, first erase the line a progress bar may be drawing (another process's,
+    # e.g. a sweep's driver): the message then stands on a line of its own
+    erase = "\r\033[K" if sys.stderr.isatty() else ""
+    print(f"{erase}rotplate: compiling {what} (first use; cached in {cache})", file=sys.stderr, flush=True)
     try:
         tmpdir = tempfile.TemporaryDirectory(dir=cache, prefix=build_folder_prefix())
     except OSError as e:
