@@ -19,11 +19,11 @@ Exit statuses:
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 from .._version import __version__
 from ..plumbing.errors import KernelBuildError, SceneError, UsageError
-from ..io.outdir import OutputError
 from ..plumbing.threads import limit_blas_threads
 from ..plumbing.signals import Interrupted, exit_status, raise_on_stop, signal_name
 
@@ -164,21 +164,27 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-from .scenes import cmd_cache, cmd_examples, cmd_explain, cmd_modes, cmd_run
-from .studies import cmd_compare, cmd_cost, cmd_paper
-from .sweep import cmd_sweep
+#: command -> (module of runtime.cli, function): imported when the command runs, so that
+#: ``rotplate --version``, ``--help`` and a bad option import no command's dependencies
+COMMANDS = {"run": ("scenes", "cmd_run"), "explain": ("scenes", "cmd_explain"), "modes": ("scenes", "cmd_modes"),
+            "cost": ("studies", "cmd_cost"), "sweep": ("sweep", "cmd_sweep"), "compare": ("studies", "cmd_compare"),
+            "paper": ("studies", "cmd_paper"), "examples": ("scenes", "cmd_examples"),
+            "cache": ("scenes", "cmd_cache")}
 
 
-COMMANDS = {"run": cmd_run, "explain": cmd_explain, "modes": cmd_modes, "cost": cmd_cost,
-            "sweep": cmd_sweep, "compare": cmd_compare, "paper": cmd_paper, "examples": cmd_examples, "cache": cmd_cache}
+def command(name: str):
+    """The function of a command (``cmd_run`` for ``run``), its module imported now."""
+    module, function = COMMANDS[name]
+    return getattr(importlib.import_module(f"{__package__}.{module}"), function)
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    from ..io.outdir import OutputError  # after the parser: --version and --help need none of it
     limit_blas_threads()          # small dense problems: threads only add overhead (runtime.plumbing.threads)
     try:
         with raise_on_stop():
-            return COMMANDS[args.command](args)
+            return command(args.command)(args)
     except (SceneError, UsageError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2

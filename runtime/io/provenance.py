@@ -43,8 +43,15 @@ def source_revision() -> dict | None:
         def git(*args):
             return subprocess.run(["git", "-C", str(_CHECKOUT), *args], capture_output=True, text=True,
                                   timeout=10, check=True).stdout.strip()
-        commit = git("rev-parse", "HEAD")
-        dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
+        # one process for both (porcelain v2 heads its list of changes with "# branch.oid <sha>")
+        lines = git("status", "--porcelain=v2", "--branch", "--untracked-files=no").splitlines()
+        oids = [line.split()[2] for line in lines if line.startswith("# branch.oid ")]
+        if oids and oids[0] != "(initial)":
+            commit = oids[0]
+            dirty = any(not line.startswith("# ") for line in lines)
+        else:                         # no commit yet, or a git without porcelain v2
+            commit = git("rev-parse", "HEAD")
+            dirty = bool(git("status", "--porcelain", "--untracked-files=no"))
     except (OSError, subprocess.SubprocessError):
         return None
     return {"commit": commit, "dirty": dirty}
@@ -86,10 +93,26 @@ def environment() -> dict:
     """Versions of the software a result depends on."""
     import cffi
     import numpy
-    import scipy
     return {"python": platform.python_version(), "implementation": platform.python_implementation(),
-            "numpy": numpy.__version__, "scipy": scipy.__version__, "cffi": cffi.__version__,
+            "numpy": numpy.__version__, "scipy": _scipy_version(), "cffi": cffi.__version__,
             "compiler": compiler()}
+
+
+@lru_cache(maxsize=1)
+def _scipy_version() -> str:
+    """SciPy's version: ``scipy.__version__`` once SciPy is imported, else the version
+    in the name of its installed ``scipy-<version>.dist-info`` folder beside the package
+    (the wheel format's rule), so that a run that needs no SciPy does not import it
+    (~10 ms; importlib.metadata would cost more than that) for its version."""
+    if "scipy" not in sys.modules:
+        import importlib.util
+        spec = importlib.util.find_spec("scipy")
+        if spec is not None and spec.origin:
+            found = sorted(Path(spec.origin).parent.parent.glob("scipy-*.dist-info"))
+            if len(found) == 1:
+                return found[0].name[len("scipy-"):-len(".dist-info")]
+    import scipy
+    return scipy.__version__
 
 
 def command_line(argv=None) -> str:

@@ -16,7 +16,7 @@ from functools import lru_cache
 from ..plumbing.errors import KernelBuildError
 from ..plumbing.resources import generated_dir
 
-__all__ = ["equations", "variant_metadata", "evaluate", "spin_polynomial", "compiled_coefficient"]
+__all__ = ["equations", "variant_id", "variant_metadata", "evaluate", "spin_polynomial", "compiled_coefficient"]
 
 
 @lru_cache(maxsize=None)
@@ -28,16 +28,32 @@ def equations(structure: str) -> dict:
     return json.loads(path.read_text())
 
 
+def variant_id(structure: str, effects) -> str:
+    """The variant name of an effect set (``derive.codegen.variant_id``): the order's
+    name (``zero``, ``foac``, ``hoc``, ``exact``) for its standard set, else
+    ``fx<hash>``.  The standard sets are answered here, so that a run of a
+    shipped variant imports neither derive.codegen nor jinja2 (~40 ms);
+    ``tests/test_startup.py`` checks that both give the same names."""
+    data = equations(structure)
+    chosen = set(effects)
+    chosen = {e for e in data["effects"] if e in chosen}
+    for order, standard in data["orders"].items():
+        if set(standard) == chosen:
+            return order
+    from derive import codegen  # a custom effect set: its name is codegen's hash
+
+    return codegen.variant_id(data, effects)
+
+
 def variant_metadata(structure: str, effects: tuple[str, ...]) -> dict:
     """Metadata of a variant (effects, arrays, struct fields its code reads)."""
-    from derive import codegen
-
-    data = equations(structure)
-    prefix = f"{structure}_{codegen.variant_id(data, effects)}"
+    prefix = f"{structure}_{variant_id(structure, effects)}"
     path = generated_dir() / f"{prefix}.json"
     if path.exists():
         return json.loads(path.read_text())
-    return json.loads(codegen.render_variant(data, effects)[f"{prefix}.json"])
+    from derive import codegen  # a custom effect set: rendered (jinja2) from the derived equations
+
+    return json.loads(codegen.render_variant(equations(structure), effects)[f"{prefix}.json"])
 
 
 @lru_cache(maxsize=None)

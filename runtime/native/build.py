@@ -48,7 +48,7 @@ from ..plumbing import environment
 from ..plumbing.errors import KernelBuildError
 from ..io.provenance import cpu_model as _cpu_model
 from ..io.locks import FileLockTimeout, lock_timeout, locked
-from ..model.equations import equations
+from ..model.equations import equations, variant_id
 from ..plumbing.resources import csrc_dir, generated_dir
 
 # -g0 overrides the -g of Python's own flags: debug information changes no
@@ -81,16 +81,13 @@ def _cdef_of_header(text: str) -> str:
 
 def _variant_sources(structure: str, effects: tuple[str, ...]) -> tuple[str, dict[str, str]]:
     """(prefix, {file name: text}) of the generated C for one effect set."""
-    from derive import codegen  # jinja2 only; no SymPy
-
-    data = equations(structure)
-    vid = codegen.variant_id(data, effects)
-    prefix = f"{structure}_{vid}"
+    prefix = f"{structure}_{variant_id(structure, effects)}"
     path = generated_dir() / f"{prefix}.c"
     if path.exists():
         files = {f"{prefix}.c": path.read_text(), f"{prefix}.h": path.with_suffix(".h").read_text()}
     else:  # a custom effect set: rendered from the same derived equations
-        rendered = codegen.render_variant(data, effects)
+        from derive import codegen  # jinja2 only; no SymPy
+        rendered = codegen.render_variant(equations(structure), effects)
         files = {n: rendered[n] for n in (f"{prefix}.c", f"{prefix}.h")}
     files.update({
              "contract.h": (generated_dir() / "contract.h").read_text(),
@@ -147,10 +144,7 @@ def build(structure: str, effects: tuple[str, ...], motion: str, sizes: tuple[in
         raise ValueError(f"motion must be one of {MOTIONS}, not {motion!r}")
     prefix, files = _variant_sources(structure, tuple(effects))
     files.update(_core_sources())
-    data = equations(structure)
-    from derive import codegen
-
-    cdef = "\n".join([codegen.render_cdef(data, [prefix], (motion,)),
+    cdef = "\n".join([_variant_cdef(structure, prefix, motion),
                       _cdef_of_header(files["ode.h"]), _cdef_of_header(files["system.h"]),
                       _cdef_of_header(files["work.h"]),
                       "void system_bind(system_ctx *c);", "void work_bind(work_ctx *w);"])
@@ -163,6 +157,46 @@ def build(structure: str, effects: tuple[str, ...], motion: str, sizes: tuple[in
     glue = _glue(structure, prefix, motion)
     modname = f"{MODULE_PREFIX}{prefix}_{motion}_{_digest(cdef, glue, defines, files)}"
     return _load_or_build(modname, files, cdef, glue, defines)
+
+
+def _variant_cdef(structure: str, prefix: str, motion: str) -> str:
+    """The cffi declarations of a variant's kernel functions for one motion
+    (``derive.codegen.render_cdef``, a jinja2 template), part of the module's
+    cache key.  The rendered text is kept in the kernel cache, keyed by
+    everything it is rendered from (derive/codegen.py, the template, the derived
+    equations, the variant and the motion), so that loading a cached kernel
+    imports neither jinja2 nor derive.codegen (~40 ms); a missing, unreadable or
+    damaged copy is rendered again."""
+    import derive
+
+    here = Path(derive.__file__).parent
+    key = hashlib.sha256()
+    for text in (_read_bytes(here / "codegen.py"), _read_bytes(here / "templates" / "cdef.h.j2"),
+                 _read_bytes(generated_dir() / f"{structure}_equations.json"), prefix.encode(), motion.encode()):
+        key.update(text + b"\0")
+    root = cache_dir()
+    path = root / f"{MODULE_PREFIX}cdef_{prefix}_{motion}_{key.hexdigest()[:16]}.json"
+    try:
+        kept = json.loads(path.read_text())
+        if hashlib.sha256(kept["cdef"].encode()).hexdigest() == kept["sha256"]:
+            return kept["cdef"]
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass
+    from derive import codegen  # jinja2 only; no SymPy
+
+    cdef = codegen.render_cdef(equations(structure), [prefix], (motion,))
+    try:
+        _write_stamp(path, {"cdef": cdef, "sha256": hashlib.sha256(cdef.encode()).hexdigest()})
+    except OSError:           # not kept: rendered again next time
+        pass
+    return cdef
+
+
+def _read_bytes(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError:
+        return b""
 
 
 def _digest(cdef: str, glue: str, defines: list, files: dict) -> str:

@@ -38,7 +38,7 @@ __all__ = ["ENV", "cache_dir", "configured_cache", "unusable_reason", "cache_inf
            "Cleared", "owner_alive", "build_folder_prefix", "MODULE_PREFIX", "BUILD_PREFIX"]
 
 ENV = "ROTPLATE_CACHE"
-#: Every file the cache owns starts with this (modules, stamps, locks) ...
+#: Every file the cache owns starts with this (modules, stamps, locks, kept cffi declarations) ...
 MODULE_PREFIX = "_rotplate_"
 #: ... or with this (the private folders and probes of a process: ``.build-<pid>-*``).
 BUILD_PREFIX = ".build-"

@@ -19,7 +19,6 @@ first use; the coefficient arrays and tables stay shared (they are only read).
 """
 from __future__ import annotations
 
-import difflib
 import threading
 from dataclasses import dataclass
 
@@ -29,7 +28,7 @@ from derive.effects import EFFECTS, OWN_STRUCTURE
 
 from ..model.coefficients import coefficient_arrays, damping_matrix, tip_shape
 from ..model.configuration import Configuration, check_modes
-from ..model.equations import equations, variant_metadata
+from ..model.equations import equations, variant_id, variant_metadata
 from . import build as _build
 from . import exact as _exact
 from . import schemes as _schemes
@@ -45,8 +44,7 @@ class Variant:
 
     @property
     def id(self) -> str:
-        from derive import codegen
-        return codegen.variant_id(equations(self.structure), self.effects)
+        return variant_id(self.structure, self.effects)
 
     @property
     def prefix(self) -> str:
@@ -109,9 +107,9 @@ class Model:
         self.structure = structure
         self.variant = Variant(structure, self.effects, motion)
         self.motion = motion
-        from derive import codegen
-        self.tensors = tuple(codegen.tensors_used(data, self.effects))
         meta = variant_metadata(structure, self.effects)
+        # the tensors the variant reads, as derive.codegen.tensors_used wrote them into its metadata
+        self.tensors = tuple(meta["tensors"])
         self.scheme = _schemes.choose(data, meta, Nx, Ny, motion, scheme)
         grid = _schemes.grid(data, meta, Nx, Ny)
         self.specialized = self.scheme == "quadrature" and _schemes.specialize(specialize)
@@ -251,7 +249,10 @@ class Model:
         return x
 
     def _dp(self, x: np.ndarray):
-        return self.ffi.cast("double *", x.ctypes.data)
+        # the array's own memory (C-contiguous: _vec or np.empty), as ``x.ctypes.data`` would
+        # give it, without building a ctypes object: a fifth of the time per call, which the
+        # observables pay three times per output sample
+        return self.ffi.from_buffer("double[]", x)
 
     # -- public API -------------------------------------------------------
     def mass_matrix(self, q) -> np.ndarray:
@@ -503,6 +504,7 @@ def _known_effects(effects) -> tuple[str, ...]:
     names = tuple(effects)
     for name in names:
         if name not in EFFECTS:
+            import difflib  # only to suggest a name for a misspelt one
             close = difflib.get_close_matches(str(name), list(EFFECTS), n=1)
             hint = f"; did you mean {close[0]!r}?" if close else f"; known effects: {', '.join(EFFECTS)}"
             raise ValueError(f"{name!r} is not a known effect{hint}")

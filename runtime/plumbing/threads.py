@@ -8,6 +8,7 @@ than computing.  ``ROTPLATE_THREADS`` overrides the count.
 from __future__ import annotations
 
 import os
+import sys
 
 from . import environment
 
@@ -35,7 +36,9 @@ def limit_blas_threads(n: int | None = None) -> int:
     n = environment.threads() or n or 1
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, str(n))
-    if not _DONE:
+    # the variables reach a BLAS loaded later; threadpoolctl (its import and a scan of the
+    # loaded libraries) only for one already loaded, which needs NumPy in this process
+    if not _DONE and "numpy" in sys.modules:
         try:
             from threadpoolctl import threadpool_limits
             threadpool_limits(n)

@@ -7,7 +7,6 @@ Python values or raise a one-line :class:`runtime.plumbing.errors.SceneError` na
 """
 from __future__ import annotations
 
-import difflib
 import math
 
 from ..plumbing.errors import NO_VALUE, SceneError
@@ -192,6 +191,7 @@ def _suggest(word: str, options, label: str) -> str:
     options = [str(o) for o in options]
     lowered = {o.lower(): o for o in options}
     word = str(word)
+    import difflib  # only to suggest a name for a misspelt one
     close = difflib.get_close_matches(word.lower(), list(lowered), n=1, cutoff=0.6)
     if word.lower() in lowered:
         close = [word.lower()]

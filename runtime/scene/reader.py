@@ -7,7 +7,6 @@ the first problem is reported; the order of the checks is described in
 """
 from __future__ import annotations
 
-import difflib
 import errno
 import os
 import re
@@ -121,6 +120,7 @@ def _file_suggestion(path: Path) -> str:
         siblings = {p.stem: p.name for p in path.parent.iterdir() if p.suffix == ".toml" and p.name != path.name}
     except OSError:
         return ""
+    import difflib  # only to suggest a name for a misspelt one
     close = difflib.get_close_matches(path.stem, list(siblings), n=1, cutoff=0.75)
     return f"; did you mean '{path.parent / siblings[close[0]]}'?" if close else ""
 
