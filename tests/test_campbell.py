@@ -172,13 +172,13 @@ def test_campbell_files_of_a_dimensional_scene(paper):
     scene, result, data = paper
     files = modal_files(result, plots=False)
     rows = list(csv.reader(io.StringIO(files["campbell_crossings.csv"].decode())))
-    assert rows[0] == ["rpm", "frequency_Hz", "mode", "family", "order"]
+    assert rows[0] == ["speed_rpm", "nu_Hz", "mode", "family", "engine_order"]
     assert len(rows) - 1 == len(data.crossings)
     for row, c in zip(rows[1:], data.crossings):
         assert (float(row[0]), float(row[1]), int(row[2]), row[3], int(row[4])) == \
             (pytest.approx(c.speed, rel=1e-14), pytest.approx(c.frequency, rel=1e-14), c.mode, c.family, c.order)
     curves = list(csv.reader(io.StringIO(files["campbell_curves.csv"].decode())))
-    assert curves[0] == ["rpm", "mode", "family", "frequency_Hz"]
+    assert curves[0] == ["speed_rpm", "mode", "family", "nu_Hz"]
     assert len(curves) - 1 == 31 * 8 and {int(r[1]) for r in curves[1:]} == set(range(1, 9))
     assert curves[1][2] == "1st chordwise bending"
     figures = {}

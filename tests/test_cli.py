@@ -112,3 +112,33 @@ def test_ctrl_c_keeps_the_trajectory_so_far(tmp_path, method):
     assert 0.0 < summary["t_stop"] < 60000.0
     data = np.load(out / "trajectory.npz")
     assert data["t"][-1] == summary["t_stop"] and np.all(np.isfinite(data["q"]))
+
+
+def test_compare_labels_distinct_runs_distinctly(tmp_path):
+    """Runs of one scene with different values are told apart by the values that differ;
+    the same scene twice by its run number; the table of the comparison is comparison.csv."""
+    import pandas as pd
+    import runtime
+    from runtime.studies.compare import compare_scenes
+    base = runtime.load_scene(ROOT / "scenes" / "torque5_hoc.toml", changes={
+        "time.t_end": 0.05, "time.n_out": 11, "modes.Nx": 2, "modes.Ny": 2, "output.plots": False})
+    runs = [base.replace({"motion.tau0": 5.0}), base.replace({"motion.tau0": 7.5}),
+            base.replace({"motion.tau0": 7.5, "integrator.rtol": 1e-6}), base.replace({"modes.Nx": 3})]
+    labels = compare_scenes(runs).labels
+    assert len(set(labels)) == len(labels), labels
+    same = "torque5_hoc: plate hoc, 2x2 modes; "
+    assert labels[:3] == [same + "integrator.rtol = 1e-08, motion.tau0 = 5",
+                          same + "integrator.rtol = 1e-08, motion.tau0 = 7.5",
+                          same + "integrator.rtol = 1e-06, motion.tau0 = 7.5"]
+    assert labels[3] == "torque5_hoc: plate hoc, 3x2 modes"        # distinct already: as it was
+    sets = ["--set", "time.t_end=0.05", "--set", "time.n_out=11", "--set", "modes.Nx=2", "--set", "modes.Ny=2",
+            "--set", "output.plots=false"]
+    p = _cli("compare", "scenes/torque5_hoc.toml", "scenes/torque5_hoc.toml", *sets, "--out", str(tmp_path / "c"))
+    assert p.returncode == 0, p.stderr
+    s = json.loads((tmp_path / "c" / "summary.json").read_text())
+    assert [r["label"] for r in s["runs"]] == ["torque5_hoc: plate hoc, 2x2 modes (run 1)",
+                                               "torque5_hoc: plate hoc, 2x2 modes (run 2)"]
+    table = pd.read_csv(tmp_path / "c" / "comparison.csv")
+    assert list(table["label"]) == [r["label"] for r in s["runs"]]
+    assert {"peak_tip_m", "t_peak_s", "t_stop_s", "peak_ratio", "max_tip_difference_m"} <= set(table.columns)
+    assert table["peak_tip_m"].iloc[0] == s["runs"][0]["peak_tip_deflection"] and table["peak_ratio"].iloc[1] == 1.0

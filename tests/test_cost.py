@@ -151,7 +151,14 @@ def test_write_csv_json_figures(report, tmp_path):
     assert list(table.columns) == list(C.CSV_COLUMNS) and len(table) == len(report.runs)
     assert "repeats" in table.columns and (table["repeats"] >= 1).all()
     summary = json.loads((tmp_path / "cost.json").read_text())
-    assert "wall, cpu" in summary["columns"]
+    # the same values under the vocabulary's names in cost.csv and the runs' own keys in cost.json
+    assert summary["columns"]["wall_time_s"]["json"] == "wall" and summary["columns"]["peak_tip_m"]["unit"] == "m"
+    assert set(summary["columns"]) == set(C.CSV_COLUMNS)
+    from runtime.studies.cost.ladder import RUN_COLUMNS
+    for (_, row), rec in zip(table.iterrows(), summary["runs"]):
+        for name, key in RUN_COLUMNS.items():
+            if isinstance(rec[key], float):
+                assert row[name] == rec[key] or (math.isnan(row[name]) and math.isnan(rec[key])), (name, key)
     assert summary["advice"]["verified"] is True
     assert summary["machine"]["cores"] >= 1 and summary["repeats"] == 1
     for p in files:
@@ -164,6 +171,27 @@ def test_write_csv_json_figures(report, tmp_path):
     (tmp_path / "again").mkdir()
     redrawn = cost_plots.write_figures(again, tmp_path / "again")
     assert sorted(p.name for p in redrawn) == sorted(n for n in names if n.endswith(".png"))
+
+
+def test_cost_tables_use_the_vocabulary_and_old_files_still_read(tmp_path):
+    """cost.csv's and cost_scaling.csv's columns are runtime.io.columns names; a cost.json
+    written with the runs' own keys (every version) and one named like cost.csv read alike."""
+    from runtime.io.columns import describe
+    from runtime.studies.cost.report import SCALING_COLUMNS
+    run = C.Run(C.Config("hoc", 2, 2, "dop853", 1e-6), status="ok", t_stop=0.5, wall=0.25, walls=(0.25,),
+                cpu=0.2, nfev=120, nstep=10, peak=0.01, t_peak=0.4)
+    assert tuple(run.row()) == C.CSV_COLUMNS and all(describe(c) for c in (*C.CSV_COLUMNS, *SCALING_COLUMNS))
+    row = run.row()
+    assert (row["wall_time_s"], row["peak_tip_m"], row["t_peak_s"], row["rhs_evaluations"], row["steps"]) == \
+        (0.25, 0.01, 0.4, 120, 10)
+    assert run.record()["wall"] == 0.25 and run.record()["nfev"] == 120
+    for name, rec in (("own", run.record()), ("csv", run.row())):
+        folder = tmp_path / name
+        folder.mkdir()
+        data = {"scene": "s", "t_end": 0.5, "n_out": 11, "ladder": {}, "runs": [{**rec, "role": "reference"}]}
+        (folder / "cost.json").write_text(json.dumps(data))
+        back = C.CostReport.from_files(folder).runs[0]
+        assert (back.wall, back.peak, back.t_peak, back.nfev, back.nstep) == (0.25, 0.01, 0.4, 120, 10), name
 
 
 def test_budget_skips_and_prunes_the_chain(scene):
@@ -202,7 +230,8 @@ def test_cost_scaling_small():
         assert [r["coef_bytes"] for r in rs] == sorted(r["coef_bytes"] for r in rs)
     hoc, foac = ([r for r in s.rows if r["order"] == o and r["J"] == 9][0] for o in ("hoc", "foac"))
     assert hoc["coef_bytes"] > foac["coef_bytes"]
-    assert "setup_time" in s.exponents["hoc"] and s.to_csv().startswith("order,Nx,Ny,J,")
+    assert "setup_time" in s.exponents["hoc"]
+    assert s.to_csv().startswith("order,Nx,Ny,J,rhs_time_s,rhs_evaluations,setup_time_s,coef_bytes,n_arrays\n")
 
 
 def test_cli_cost_writes_and_prints(report, tmp_path, monkeypatch, capsys):

@@ -340,6 +340,34 @@ def test_write_outputs(tmp_path):
     assert sorted(x.name for x in (tmp_path / "o").iterdir()) == sorted(again)
 
 
+def test_a_modal_result_prints_a_short_summary():
+    """repr(ModalResult): name, spins (and Omega of a dimensional sweep), model, the range
+    of the first and last frequency, the events, where the scene writes; a few lines,
+    no arrays; the notebook form is the same, escaped."""
+    p = modal_problem(5, 7, 1.0, 2.0, 0.3)
+    r = spin_analysis(p, np.round(np.linspace(12.0, 16.0, 41), 10), 6, name="tail")
+    text = repr(r)
+    lines = text.splitlines()
+    assert lines[0] == "<ModalResult tail: 41 spins, gamma 12 .. 16"
+    assert lines[1] == "  foac model, 5x7 modes, sigma 1, delta 2, mu 0.3"
+    assert lines[2].startswith(f"  6 frequencies (mac tracking): omega_1 {r.omega_sorted[0, 0]:.4g} -> "
+                               f"{r.omega_sorted[-1, 0]:.4g}, omega_6 ")
+    assert lines[3] == "  2 veering events (1 abrupt, 1 mild, 1 exact crossing), 1 chain>"
+    assert len(text) < 400 and "array" not in text and "[[" not in text
+    r.notes.append("a <note> & more")
+    html = r._repr_html_()
+    assert "&lt;note&gt; &amp; more" in html and "<note>" not in html and html.startswith("<div><b>tail: 41 spins")
+    from runtime.scene.sweep import load_sweep
+    scene = load_sweep(Path(__file__).resolve().parents[1] / "scenes" / "sweep_campbell.toml").base.replace(
+        {"modal.Omega": [0.0, 50.0, 100.0], "modes.Nx": 2, "modes.Ny": 2, "modal.n_freq": 2})
+    m = runtime.modal(scene)
+    text = repr(m)
+    hz = m.dimensional(m.omega_sorted[[0, -1], 0]) / (2 * np.pi)
+    assert "(Omega 0 .. 100 rad/s)" in text and f"T* = {m.T_star:.4g} s" in text
+    assert f"(f_1 {hz[0]:.4g} -> {hz[1]:.4g} Hz)" in text
+    assert text.endswith(f"output folder {scene.output.dir} (the scene's output.dir)>") and len(text.splitlines()) == 5
+
+
 def test_standard_pencil_without_symmetry():
     p = StandardPencil([[2.0, 1.0], [1.0, 3.0]], [[1.0, 0.0], [0.0, 0.0]])
     assert len(p.blocks) == 1 and p.block_parity == [0]

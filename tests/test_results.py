@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import io
 import json
 import os
 import subprocess
@@ -145,6 +146,42 @@ def test_figures_are_the_same_bytes_in_every_format(tmp_path, fmt, magic):
     assert load_scene(tmp_path / "a" / "scene.toml").output.format == fmt
 
 
+def _png_width(data: bytes) -> int:
+    assert data[:8] == b"\x89PNG\r\n\x1a\n"
+    return int.from_bytes(data[16:20], "big")
+
+
+def test_write_result_honours_every_output_key(tmp_path):
+    """write_result without arguments does what the scene's [output] says: dir, csv,
+    netcdf, plots, format and dpi."""
+    from runtime.transient.output import write_result
+    assert set(runtime.scene.sections._SECTION_KEYS["output"]) == {"dir", "plots", "csv", "netcdf", "format", "dpi"}
+    res = S.simulate(_small(**{"time.t_end": 0.1, "time.n_out": 21}))
+
+    def written(**output):
+        scene = res.scene.replace({f"output.{k}": v for k, v in output.items()})
+        names = write_result(dataclasses.replace(res, scene=scene))
+        assert sorted(names) == sorted(p.name for p in Path(output["dir"]).iterdir())
+        return set(names)
+
+    base = {"scene.toml", "summary.json", "timing.json", "trajectory.npz"}
+    everything = written(dir=str(tmp_path / "all"), csv=True, netcdf=True, plots=True, format="png", dpi=80)
+    assert everything == base | {"trajectory.csv", "trajectory.nc", "tip.png", "energy.png"}
+    nothing = written(dir=str(tmp_path / "none"), csv=False, netcdf=False, plots=False)
+    assert nothing == base and not (tmp_path / "none" / "trajectory.nc").exists()
+    assert written(dir=str(tmp_path / "nc"), csv=False, netcdf=True, plots=False) == base | {"trajectory.nc"}
+    with xr.open_dataset(tmp_path / "nc" / "trajectory.nc", engine="h5netcdf") as ds:
+        assert ds["tip"].attrs["units"] == "m" and ds["time"].attrs["units"] == "s"
+    svg = written(dir=str(tmp_path / "svg"), csv=False, plots=True, format="svg")
+    assert svg == base | {"tip.svg", "energy.svg"}
+    written(dir=str(tmp_path / "fine"), csv=False, plots=True, format="png", dpi=160)
+    coarse, fine = (_png_width((tmp_path / k / "tip.png").read_bytes()) for k in ("all", "fine"))
+    assert abs(fine - 2 * coarse) <= 2, (coarse, fine)
+    # the arguments override the scene
+    assert "trajectory.nc" not in write_result(dataclasses.replace(res, scene=res.scene.replace(
+        {"output.netcdf": True})), tmp_path / "over", netcdf=False, plots=False)
+
+
 def test_output_format_and_dpi_are_validated():
     with pytest.raises(runtime.SceneError, match=r"output.format = \"jpg\" is not a known figure format"):
         _small(**{"output.format": "jpg"})
@@ -171,9 +208,13 @@ def test_csv_reads_with_pandas_as_is_and_numbers_modes_from_one(run_dir):
 
 
 def test_xarray_and_netcdf_carry_units(run_dir):
+    from runtime.io.columns import describe
     res = S.simulate(_small())
     ds = res.to_xarray()
     assert isinstance(ds, xr.Dataset) and ds["q"].dims == ("time", "mode")
+    for name in [*ds.data_vars, *ds.coords]:                   # every variable and coordinate
+        assert ds[name].attrs.get("units") and ds[name].attrs.get("long_name"), name
+    assert ds["tip"].attrs["long_name"] == describe("tip_m").meaning
     assert list(ds["mode"].values) == [1, 2, 3, 4, 5, 6]
     assert list(ds["mode_r"].values) == [1, 1, 1, 2, 2, 2] and list(ds["mode_s"].values) == [1, 2, 3, 1, 2, 3]
     assert ds["tip"].attrs["units"] == "m" and ds["H"].attrs["units"] == "kg m^2/s"
@@ -189,6 +230,96 @@ def test_modal_and_cost_csvs_read_as_is(tmp_path):
     assert p.returncode == 0, p.stderr
     loci = pd.read_csv(tmp_path / "m" / "loci_sorted.csv")
     assert list(loci.columns[:2]) == ["gamma", "omega_1"] and loci["omega_1"].iloc[1] == pytest.approx(3.5028, abs=5e-5)
+
+
+# ---------------------------------------------------------------------------
+# one vocabulary of columns
+
+
+def test_every_table_names_its_columns_from_the_vocabulary(run_dir):
+    """trajectory.csv, the loci CSVs (of a dimensional scene too), a comparison's and a
+    cost ladder's tables: every column is one of runtime.io.columns, with its unit in
+    the name as the rule says."""
+    from runtime.io.columns import COLUMNS, column_name, describe
+    from runtime.studies.compare import Comparison
+    from runtime.studies.cost.ladder import CSV_COLUMNS
+    from runtime.studies.cost.report import SCALING_COLUMNS
+    from runtime.vibration.modal import modal
+    from runtime.vibration.output import loci_csv
+    res = S.simulate(_small())
+    trajectory = list(pd.read_csv(run_dir / "trajectory.csv").columns)
+    assert [c for c in trajectory if c.startswith(("t_", "tip_"))] == ["t_s", "tip_m"]
+    for name in res.series():
+        c = describe(column_name(name, res.units[name]))
+        assert c is not None and c.unit == res.units[name], name
+    from runtime.scene.sweep import load_sweep
+    dimensional = load_sweep(ROOT / "scenes" / "sweep_campbell.toml").base.replace(
+        {"modal.Omega": [0.0, 100.0], "modes.Nx": 2, "modes.Ny": 2, "modal.n_freq": 2})
+    m = modal(dimensional)
+    loci = {tracked: loci_csv(m, tracked).decode().splitlines()[0].split(",") for tracked in (False, True)}
+    assert loci[False] == ["gamma", "Omega_rad_s", "omega_1", "omega_2", "nu_1_rad_s", "nu_2_rad_s",
+                           "nu_1_Hz", "nu_2_Hz", "parity_1", "parity_2"]
+    table = pd.read_csv(io.StringIO(loci_csv(m, False).decode()))
+    np.testing.assert_allclose(table["nu_2_Hz"], table["nu_2_rad_s"] / (2 * np.pi), rtol=1e-14)
+    comparison = list(Comparison([res, res], ["a", "b"]).rows()[0])
+    names = trajectory + loci[False] + loci[True] + comparison + list(CSV_COLUMNS) + list(SCALING_COLUMNS)
+    unknown = [n for n in names if describe(n) is None]
+    assert not unknown, unknown
+    for n in names:                        # name_unit: a dimensional quantity ends in its unit
+        unit = describe(n).unit
+        if unit not in ("", "1", "bytes", "rpm"):
+            assert n.endswith(column_name("", unit)), (n, unit)
+    assert len(COLUMNS) == len(set(COLUMNS))
+
+
+def test_the_vocabulary_is_documented():
+    """docs/columns.md holds runtime.io.columns' table, and the module's docstring every name."""
+    import runtime.io.columns as V
+    assert V.markdown_table() in (ROOT / "docs" / "columns.md").read_text()
+    assert all(name in V.__doc__ for name in V.COLUMNS)
+
+
+# ---------------------------------------------------------------------------
+# progress bars
+
+
+def test_progress_bars_show_in_a_notebook_and_on_a_terminal_only(monkeypatch, capsys):
+    """A Jupyter kernel gets the widget (ipywidgets importable) or the text bar, shown
+    although its stderr is no terminal; elsewhere tqdm shows it only on a terminal (a
+    pipe, a log, CI: none)."""
+    import types
+    P = importlib.import_module("runtime.plumbing.progress")
+    assert P.bar_kind() == "terminal" and not P.in_notebook()            # pytest: no kernel
+    bar = P.progress_bar(10, True, "it")
+    assert bar.disable                                                   # stderr is captured: no terminal
+    bar.close()
+    assert type(P.progress_bar(10, False, "it")).__name__ == "_Null"
+    # the detection: ipykernel loaded and the shell a ZMQInteractiveShell
+    shells = {"ZMQInteractiveShell": type("ZMQInteractiveShell", (), {})(),
+              "TerminalInteractiveShell": type("TerminalInteractiveShell", (), {})()}
+    fake = types.ModuleType("IPython")
+    monkeypatch.setitem(sys.modules, "IPython", fake)
+    for loaded, shell, expected in ((False, "ZMQInteractiveShell", False), (True, "ZMQInteractiveShell", True),
+                                    (True, "TerminalInteractiveShell", False), (True, None, False)):
+        fake.get_ipython = lambda shell=shell: shells.get(shell)
+        if loaded:
+            monkeypatch.setitem(sys.modules, "ipykernel", types.ModuleType("ipykernel"))
+        else:
+            monkeypatch.delitem(sys.modules, "ipykernel", raising=False)
+        assert P.in_notebook() is expected, (loaded, shell)
+    # the decision
+    monkeypatch.setattr(P, "in_notebook", lambda: True)
+    monkeypatch.setattr(P, "_have_widgets", lambda: False)
+    assert P.bar_kind() == "notebook-text"
+    bar = P.progress_bar(10, True, "it", delay=0.0)
+    assert not bar.disable and type(bar).__module__.startswith("tqdm")  # shown, though stderr is no terminal
+    bar.update(5)
+    bar.close()
+    assert "0/10 [" in capsys.readouterr().err                           # drawn on stderr
+    monkeypatch.setattr(P, "_have_widgets", lambda: True)
+    assert P.bar_kind() == "widget"
+    monkeypatch.setattr(P, "in_notebook", lambda: False)
+    assert P.bar_kind() == "terminal"
 
 
 # ---------------------------------------------------------------------------

@@ -249,6 +249,26 @@ def test_bad_sweep_is_one_line_exit_2_and_creates_nothing(tmp_path, axes, extra,
     assert not out.exists()
 
 
+def test_a_sweep_result_prints_a_short_summary(tmp_path):
+    """repr(SweepResult) is a few lines (name, status and counts, the axes by their ends,
+    what was computed, the folder), never the points; the notebook form is the same,
+    escaped."""
+    sw = load_sweep(_sweep_file(tmp_path, '[[sweep.axis]]\nfield = "motion.tau0"\n'
+                                          'range = {start = 1.0, stop = 2.0, num = 1200}\n'), max_points=1200)
+    res = SW.SweepResult(sw, tmp_path / "out", status="incomplete", computed=1000, done_before=2, listed=1200,
+                         counts={"ok": 1001, "diverged": 1, "pending": 198}, figures=["response.png"],
+                         notes=["note: <one> & two"])
+    text = repr(res)
+    lines = text.splitlines()
+    assert lines[0] == "<SweepResult s: incomplete - 1200 points: 1001 ok, 1 diverged, 198 pending"
+    assert lines[1] == "  grid over motion.tau0 (1200 values: 1 .. 2)"
+    assert lines[2] == "  1000 computed now, 2 done before"
+    assert lines[3] == f"  {tmp_path / 'out'}: points.csv (1200 rows), points/, response.png"
+    assert len(lines) == 5 and len(text) < 600 and text.endswith("two>")
+    html = res._repr_html_()
+    assert "&lt;one&gt; &amp; two" in html and "<one>" not in html and "1200 values: 1 .. 2" in html
+
+
 def test_max_points_raises_the_limit_and_loading_a_sweep_as_a_scene_says_what_to_do(tmp_path):
     many = _sweep_file(tmp_path, '[[sweep.axis]]\nfield = "motion.tau0"\nrange = {start = 1.0, stop = 2.0, num = 1200}\n')
     assert len(load_sweep(many, max_points=1200).points) == 1200
@@ -266,18 +286,27 @@ def test_results_equal_the_points_run_one_by_one(tmp_path, client):
     assert res.status == "complete" and res.computed == 6
     table = pd.read_csv(tmp_path / "out" / "points.csv")
     assert list(table.columns[:4]) == ["motion.tau0", "model.order", "status", "message"]
-    assert {"peak_tip_deflection", "peak_tip_time", "t_stop", "rhs_evaluations", "wall_time",
+    assert {"peak_tip_m", "t_peak_s", "t_stop_s", "rhs_evaluations", "steps", "wall_time_s",
             "power_balance"} <= set(table.columns)
     for p, (_, row) in zip(sw.points, table.iterrows()):
         alone = S.simulate(p.scene)
-        assert row["peak_tip_deflection"] == alone.peak_tip[0] and row["rhs_evaluations"] == alone.nfev
+        assert row["peak_tip_m"] == alone.peak_tip[0] and row["rhs_evaluations"] == alone.nfev
+        assert (row["t_peak_s"], row["t_stop_s"], row["steps"]) == (alone.peak_tip[1], alone.t_stop, alone.nstep)
         data = np.load(tmp_path / "out" / "points" / p.id / "trajectory.npz")
         np.testing.assert_array_equal(data["q"], alone.q)
         assert load_scene(tmp_path / "out" / "points" / p.id / "scene.toml") == p.scene
     ds = res.to_xarray()
-    assert ds["peak_tip_deflection"].dims == ("motion.tau0", "model.order")
-    assert float(ds["peak_tip_deflection"].sel({"motion.tau0": 6.0, "model.order": "hoc"})) == \
-        table.query("`motion.tau0` == 6.0 and `model.order` == 'hoc'")["peak_tip_deflection"].item()
+    assert ds["peak_tip_m"].dims == ("motion.tau0", "model.order")
+    assert float(ds["peak_tip_m"].sel({"motion.tau0": 6.0, "model.order": "hoc"})) == \
+        table.query("`motion.tau0` == 6.0 and `model.order` == 'hoc'")["peak_tip_m"].item()
+    for name in [*ds.data_vars, *ds.coords]:              # units and long names on everything
+        assert "units" in ds[name].attrs and ds[name].attrs["long_name"], name
+    assert ds["peak_tip_m"].attrs["units"] == "m" and ds["t_stop_s"].attrs["units"] == "s"
+    assert ds["motion.tau0"].attrs["units"] == "N m" and ds["rhs_evaluations"].attrs["units"] == "1"
+    text = repr(res)
+    assert text.startswith("<SweepResult s: complete - 6 points: 6 ok") and len(text.splitlines()) <= 6
+    assert "grid over motion.tau0 (3 values: 3, 6, 12); model.order (2 values: zero, hoc)" in text
+    assert "6 computed now, 0 done before" in text and str(tmp_path / "out") in text
     assert res.to_dataframe().shape[0] == 6
     again = runtime.sweep(sw, client, out=tmp_path / "out")        # nothing left to do
     assert again.computed == 0
@@ -351,7 +380,7 @@ def test_resume_after_the_driver_is_killed(tmp_path):
     full = tmp_path / "full"
     assert _cli("sweep", str(path), *sets, "--out", str(full), "--workers", "2", "--quiet").returncode == 0
     straight = pd.read_csv(full / "points.csv")
-    assert resumed.drop(columns="wall_time").equals(straight.drop(columns="wall_time"))
+    assert resumed.drop(columns="wall_time_s").equals(straight.drop(columns="wall_time_s"))
     assert (resumed["status"] == "ok").all()
 
 
@@ -398,12 +427,14 @@ def test_a_modal_sweep_over_spin_gives_the_modal_frequencies_and_a_campbell_diag
     res = runtime.sweep(sw, client, out=tmp_path / "out")
     assert res.status == "complete" and (tmp_path / "out" / "campbell.png").exists()
     crossings = (tmp_path / "out" / "campbell_crossings.csv").read_text()
-    assert crossings.startswith("rpm,frequency_Hz,mode,family,order\n")
+    assert crossings.startswith("speed_rpm,nu_Hz,mode,family,engine_order\n")
     table = pd.read_csv(tmp_path / "out" / "points.csv")
     alone = runtime.modal(sw.points[1].scene)                         # the same point, run alone
     assert sw.points[1].scene.modal.Omega == (50.0,)
     nu = alone.dimensional(alone.omega_sorted[0]) / (2 * np.pi)
-    np.testing.assert_allclose(table.loc[1, [f"nu_{k}_hz" for k in range(1, 9)]].to_numpy(float), nu, rtol=1e-12)
+    np.testing.assert_allclose(table.loc[1, [f"nu_{k}_Hz" for k in range(1, 9)]].to_numpy(float), nu, rtol=1e-12)
+    ds = res.to_xarray()
+    assert ds["nu_1_Hz"].attrs["units"] == "Hz" and ds["modal.Omega"].attrs["units"] == "rad/s"
     assert table["modal.Omega"].tolist() == [0.0, 50.0, 100.0]
 
 

@@ -32,6 +32,7 @@ import numpy as np
 
 from derive.effects import ORDERS
 
+from ..io.columns import column
 from .figures import COLUMN, figure_bytes, new_figure, style
 from .modal import plot_campbell
 
@@ -43,6 +44,8 @@ FINISHED = ("ok", "invalid")
 DEPARTURES = {0.01: "-", 0.05: "--"}
 _ORDER_STYLE = {"zero": ("#D55E00", ":"), "foac": ("#0072B2", "--"), "hoc": ("k", "-"),
                 "exact": ("#009E73", "-")}
+#: The response drawn: the peak tip deflection of each point (its column in points.csv).
+PEAK = column("peak_tip_m")
 #: Fields that are a hub speed [rad/s]: a response against them is read against the body's first frequency.
 SPIN_FIELDS = ("motion.Omega_s", "motion.Omega", "motion.Omega1")
 
@@ -109,7 +112,7 @@ def _response(sw, df, axis, order_axis, first):
     (its peak, taken where the run stopped, would swamp the scale)."""
     fig, ax = new_figure(COLUMN, 2.8)
     orders = list(order_axis.values) if order_axis else [sw.base.order]
-    ok_peaks = df.loc[df["status"].isin(FINISHED), "peak_tip_deflection"].to_numpy(float)
+    ok_peaks = df.loc[df["status"].isin(FINISHED), PEAK].to_numpy(float)
     top = 1.25 * float(np.nanmax(ok_peaks)) if ok_peaks.size else 1.0
     marked = False
     for order in orders:
@@ -117,7 +120,7 @@ def _response(sw, df, axis, order_axis, first):
         sel = sel.sort_values(axis.field)
         color, ls = _ORDER_STYLE.get(order, ("0.4", "-"))
         ok = sel["status"].isin(FINISHED).to_numpy()
-        x, y = sel[axis.field].to_numpy(float), sel["peak_tip_deflection"].to_numpy(float)
+        x, y = sel[axis.field].to_numpy(float), sel[PEAK].to_numpy(float)
         ax.plot(x[ok], y[ok], ls, color=color, marker="o", ms=3, label=order)
         bad = (sel["status"] == "diverged").to_numpy()
         if bad.any():
@@ -168,7 +171,7 @@ def _hatch(ax, xs, ys, S, label="diverged"):
 
 
 def _map(sw, sel, params, title):
-    xs, ys, Z, S = _grid(sel, params, "peak_tip_deflection")
+    xs, ys, Z, S = _grid(sel, params, PEAK)
     fig, ax = new_figure(COLUMN, 3.0)
     Zm = np.where(np.isin(S, FINISHED), Z, np.nan)
     m = ax.pcolormesh(_edges(xs), _edges(ys), Zm, cmap="viridis", shading="flat")
@@ -182,8 +185,8 @@ def _map(sw, sel, params, title):
 
 def _departure(sw, sel, ref, params, order, reference):
     import matplotlib.colors as mcolors
-    xs, ys, Z, S = _grid(sel, params, "peak_tip_deflection")
-    _, _, Zr, Sr = _grid(ref, params, "peak_tip_deflection")
+    xs, ys, Z, S = _grid(sel, params, PEAK)
+    _, _, Zr, Sr = _grid(ref, params, PEAK)
     with np.errstate(invalid="ignore", divide="ignore"):
         rel = np.abs(Z - Zr) / np.abs(Zr)
     ok = np.isin(S, FINISHED) & np.isin(Sr, FINISHED)

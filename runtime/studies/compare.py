@@ -40,6 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..io.columns import column
 from ..model.configuration import Configuration
 from ..model.equations import equations
 from ..model.parts import Beam, Hub, Plate
@@ -47,7 +48,8 @@ from ..scene.scene import Modes, Scene, body_effects
 from ..transient.simulate import Result, simulate
 
 __all__ = ["equivalent_beam", "beam_scene_for", "compare_plate_beam", "PlateBeamComparison",
-           "beam_chordwise_frequencies", "write_doc_figures", "Comparison", "compare_scenes", "in_order"]
+           "beam_chordwise_frequencies", "write_doc_figures", "Comparison", "compare_scenes", "in_order",
+           "run_labels"]
 
 STIFFNESS = ("narrow", "wide")
 
@@ -171,7 +173,9 @@ class Comparison:
     results: one :class:`Result` per scene, in the order given; ``labels`` the
     legend texts.  :meth:`summary` gives per run the status, the stop time and
     the peak, and against the first run the peak ratio and the largest
-    difference of the tip deflection over the common interval [m]."""
+    difference of the tip deflection over the common interval [m];
+    :meth:`rows` the same as a table (``comparison.csv``, columns of
+    :mod:`runtime.io.columns`)."""
 
     results: list
     labels: list
@@ -189,6 +193,40 @@ class Comparison:
                         if ref.peak_tip[0] > 0 else math.nan})
         return out
 
+    def rows(self) -> list[dict]:
+        """One row per run (the table of ``comparison.csv``), columns named by
+        :mod:`runtime.io.columns`: the run, how it ended, its peak and, against the
+        first run, the peak ratio and the largest tip difference [m]."""
+        against = [{"peak_ratio": 1.0, "max_tip_difference_m": 0.0}] + self.differences() if self.results else []
+        out = []
+        for res, label, d in zip(self.results, self.labels, against):
+            sc = res.scene
+            peak, t_peak = res.peak_tip
+            values = {"label": label, "scene": sc.name, "structure": sc.body.structure, "order": sc.order,
+                      "Nx": sc.modes.Nx, "Ny": sc.modes.Ny, "status": res.status, "t_end_s": sc.time.t_end,
+                      "t_stop_s": res.t_stop, "peak_tip_m": peak, "t_peak_s": t_peak,
+                      "rhs_evaluations": res.nfev, "steps": res.nstep, "peak_ratio": d["peak_ratio"],
+                      "max_tip_difference_m": d["max_tip_difference_m"], "message": res.message}
+            out.append({column(k): v for k, v in values.items()})
+        return out
+
+    def to_csv(self) -> str:
+        """:meth:`rows` as CSV text (``pandas.read_csv`` reads it as is; floats round-trip)."""
+        import csv
+        import io
+        rows = self.rows()
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(list(rows[0]) if rows else [])
+        for r in rows:
+            w.writerow([repr(float(v)) if isinstance(v, float) else v for v in r.values()])
+        return buf.getvalue()
+
+    def to_dataframe(self):
+        """``pandas.DataFrame`` of :meth:`rows` (the table of ``comparison.csv``)."""
+        import pandas as pd
+        return pd.DataFrame(self.rows())
+
     def summary(self) -> dict:
         runs = []
         for res, label in zip(self.results, self.labels):
@@ -201,10 +239,11 @@ class Comparison:
         return {"kind": "compare", "status": "ok", "runs": runs, "differences": self.differences()}
 
     def write(self, out_dir, title: str | None = None, stop=None) -> list[str]:
-        """``summary.json`` (the runs and their differences, how it was made), the
-        scenes (``scene_<k>_<name>.toml``, each reproducing its run) and
-        ``tip.<fmt>`` (the overlay, and the differences to the first run), as one
-        set; format and dpi from the first scene's [output].  Returns the names.
+        """``summary.json`` (the runs and their differences, how it was made),
+        ``comparison.csv`` (the same as a table, :meth:`rows`), the scenes
+        (``scene_<k>_<name>.toml``, each reproducing its run) and ``tip.<fmt>``
+        (the overlay, and the differences to the first run), as one set; format
+        and dpi from the first scene's [output].  Returns the names.
 
         Parameters
         ----------
@@ -234,6 +273,7 @@ class Comparison:
             data = self.summary()
             data["rotplate"] = provenance(kernel=None)
             rd.write_text("summary.json", dumps(data))
+            rd.write_text("comparison.csv", self.to_csv())
             for k, res in enumerate(self.results, start=1):
                 rd.write_text(f"scene_{k}_{res.scene.name}.toml", res.scene.to_toml(
                     header=f"scene {k} of a rotplate comparison; `rotplate run` on it reproduces its run"))
@@ -267,8 +307,9 @@ def compare_scenes(scenes, results=None, labels=None) -> Comparison:
     results : sequence of Result, optional
         Their results when already computed (default: simulate each).
     labels : sequence of str, optional
-        Legend texts (default: the scene's name, body, order and modes, distinct
-        for distinct runs).
+        Legend texts (default: :func:`run_labels`, the scene's name, body, order
+        and modes, and where two runs would read the same, the fields they
+        differ in).
 
     Returns
     -------
@@ -276,13 +317,57 @@ def compare_scenes(scenes, results=None, labels=None) -> Comparison:
         The results, their peaks and the largest tip differences [m] against the
         first; ``.write(folder)`` writes the overlay and its summary.
     """
-    from ..plots.time import run_label
     scenes = list(scenes)
     for sc in scenes:
         if sc.kind != "time":
             raise ValueError(f"scene {sc.name!r} is a {sc.kind} scene: compare overlays time scenes")
     results = list(results) if results is not None else [simulate(sc) for sc in scenes]
-    return Comparison(results, list(labels) if labels is not None else [run_label(r) for r in results])
+    return Comparison(results, list(labels) if labels is not None else run_labels(results))
+
+
+def run_labels(results) -> list[str]:
+    """Legend texts of runs, distinct for distinct runs: each run's
+    :func:`runtime.plots.time.run_label` (name, body, order, modes), and where
+    two or more read the same, the scene fields in which they differ
+    (``motion.tau0 = 5`` against ``motion.tau0 = 7.5``; the output settings
+    aside), or ``run k`` (from 1) when the scenes are the same."""
+    from ..plots.time import run_label
+    results = list(results)
+    labels = [run_label(r) for r in results]
+    for text in {t for t in labels if labels.count(t) > 1}:
+        same = [i for i, t in enumerate(labels) if t == text]
+        flat = [_flat(results[i].scene.to_dict()) for i in same]
+        keys = sorted({k for f in flat for k in f if not k.startswith("output.")})
+        differ = [k for k in keys if len({repr(f.get(k, _DEFAULT)) for f in flat}) > 1]
+        for i, f in zip(same, flat):
+            if differ:
+                shown = ", ".join(f"{k} = {_value_text(f.get(k, _DEFAULT))}" for k in differ[:3])
+                labels[i] = f"{text}; {shown}" + (f" (+{len(differ) - 3} more)" if len(differ) > 3 else "")
+    for text in {t for t in labels if labels.count(t) > 1}:      # the same scene twice
+        for i in [i for i, t in enumerate(labels) if t == text]:
+            labels[i] = f"{text} (run {i + 1})"
+    return labels
+
+
+_DEFAULT = "(default)"
+
+
+def _flat(d: dict, prefix: str = "") -> dict:
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_flat(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def _value_text(v) -> str:
+    if isinstance(v, float):
+        return f"{v:g}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_value_text(x) for x in v[:4]) + (", ..." if len(v) > 4 else "") + "]"
+    return str(v)
 
 
 # ---------------------------------------------------------------------------

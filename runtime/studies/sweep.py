@@ -14,12 +14,13 @@ Output folder (``--out`` or the sweep's ``output.dir``)::
     scene.toml          the sweep, self-contained (the base scene inline, output.dir = this folder):
                         `rotplate sweep DIR/scene.toml` resumes it
     points.csv          one row per point reached, in point order: the axes by their dotted field
-                        names, status, message, then the point's figures (pandas.read_csv reads it)
+                        names, status, message, then the point's figures (peak_tip_m, t_stop_s, ...,
+                        named by runtime.io.columns; pandas.read_csv reads it)
     points/<id>/        each point's full result (its own scene.toml, summary.json, ...),
                         <id> a hash of the point's validated scene, its output settings included
     *.png               the sweep's pictures (runtime.plots.sweep), when every point has a result
     campbell_crossings.csv  a sweep over modal.Omega: the Campbell diagram's crossings
-                        (runtime.vibration.campbell: rpm, frequency_Hz, mode, family, order)
+                        (runtime.vibration.campbell: speed_rpm, nu_Hz, mode, family, engine_order)
 
 The folder is appended to point by point, not swapped in whole: a sweep may
 run for days and a ``kill -9`` must not lose the points it finished.  Each
@@ -65,6 +66,7 @@ from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
 
+from ..io.columns import attrs as column_attrs, column, field_attrs
 from ..io.files import atomic_path, write_bytes, write_text
 from ..io.jsonfile import dumps
 from ..io.locks import FileLockTimeout, locked
@@ -78,8 +80,13 @@ __all__ = ["sweep", "SweepResult", "ClusterError", "sweep_folder_problem", "sche
            "dashboard_address_problem", "connect_scheduler", "usable_workers", "TIME_FIGURES", "POINT_STATUSES",
            "DASHBOARD_ADDRESS", "CLUSTER_EXIT_STATUS"]
 
+#: Where each figure of a time-domain point comes from: its column in points.csv
+#: (runtime.io.columns) -> its key in the point's summary.json (the wall time: timing.json).
+_TIME_SOURCES = {column("peak_tip_m"): "peak_tip_deflection", column("t_peak_s"): "peak_tip_time",
+                 column("t_stop_s"): "t_stop", column("rhs_evaluations"): "rhs_evaluations",
+                 column("steps"): "steps", column("wall_time_s"): "wall_time_s"}
 #: Figures of a time-domain point in points.csv (then the checks' residuals).
-TIME_FIGURES = ("peak_tip_deflection", "peak_tip_time", "t_stop", "rhs_evaluations", "steps", "wall_time")
+TIME_FIGURES = tuple(_TIME_SOURCES)
 CHECKS = ("power_balance", "energy_drift", "momentum_drift", "model_error", "mode_truncation")
 #: Statuses of a sweep row: a run's own status, or what happened to the point.
 POINT_STATUSES = ("ok", "invalid", "diverged", "failed", "stopped", "interrupted", "rejected", "pending")
@@ -146,22 +153,56 @@ class SweepResult:
 
     def to_xarray(self):
         """``xarray.Dataset`` with one dimension per axis (grid; a zip sweep has one
-        dimension ``point`` with the axes as coordinates) and the figures as variables
-        (NaN where a point was not reached)."""
+        dimension ``point`` with the axes as coordinates) and the columns of points.csv
+        as variables (NaN where a point was not reached); every variable and
+        coordinate has ``units`` and ``long_name`` (:mod:`runtime.io.columns`; an
+        axis those of its scene field)."""
         import numpy as np
         import xarray as xr
         sw = self.sweep
         names = [a.field for a in sw.axes]
         df = self.to_dataframe().set_index("point").reindex(range(len(sw.points)))
         data = {c: df[c].to_numpy() for c in df.columns if c not in names}
+        meta = {c: column_attrs(c, "1" if np.issubdtype(v.dtype, np.number) else "") for c, v in data.items()}
+        axis_meta = {a.field: field_attrs(a.field, a.values) for a in sw.axes}
         if sw.mode == "grid":
-            coords = {a.field: list(a.values) for a in sw.axes}
-            return xr.Dataset({k: (names, v.reshape(sw.shape)) for k, v in data.items()}, coords=coords,
+            coords = {a.field: (a.field, list(a.values), axis_meta[a.field]) for a in sw.axes}
+            return xr.Dataset({k: (names, v.reshape(sw.shape), meta[k]) for k, v in data.items()}, coords=coords,
                               attrs={"title": f"rotplate sweep {sw.name}", "mode": "grid"})
-        coords = {a.field: ("point", list(a.values)) for a in sw.axes}
-        coords["point"] = np.arange(len(df))
-        return xr.Dataset({k: ("point", v) for k, v in data.items()}, coords=coords,
+        coords = {a.field: ("point", list(a.values), axis_meta[a.field]) for a in sw.axes}
+        coords["point"] = ("point", np.arange(len(df)), column_attrs("point"))
+        return xr.Dataset({k: ("point", v, meta[k]) for k, v in data.items()}, coords=coords,
                           attrs={"title": f"rotplate sweep {sw.name}", "mode": "zip"})
+
+    # -- display ------------------------------------------------------------
+    def _lines(self) -> list[str]:
+        sw = self.sweep
+        counts = ", ".join(f"{n} {s}" for s, n in self.counts.items() if n) or "no point listed"
+        first = f"{sw.name}: {self.status} - {len(sw.points)} points: {counts}"
+        axes = f"{sw.mode} over " + "; ".join(f"{a.field} {_values_text(a.values)}" for a in sw.axes)
+        made = f"{self.computed} computed now, {self.done_before} done before"
+        files = f"{self.out_dir}: points.csv ({self.listed} rows), points/"
+        if self.figures:
+            files += ", " + ", ".join(self.figures[:4]) + (f", ... ({len(self.figures)} in all)"
+                                                           if len(self.figures) > 4 else "")
+        lines = [first, axes, made, files]
+        if self.stop_signal is not None:
+            lines.append(f"stopped by signal {self.stop_signal}")
+        if self.dashboard:
+            lines.append(f"dashboard {self.dashboard}")
+        return lines + [str(n) for n in self.notes[:3]] + (
+            [f"... {len(self.notes) - 3} more notes"] if len(self.notes) > 3 else [])
+
+    def __repr__(self) -> str:
+        """The sweep in a few lines: status and counts, the axes, what was computed, the files."""
+        first, *rest = self._lines()
+        return "<SweepResult " + first + ("\n  " + "\n  ".join(rest) if rest else "") + ">"
+
+    def _repr_html_(self) -> str:
+        """The same summary, for notebooks."""
+        from html import escape
+        first, *rest = self._lines()
+        return f"<div><b>{escape(first)}</b><br>" + "<br>".join(escape(x) for x in rest) + "</div>"
 
     def point_dir(self, index: int) -> Path:
         """The result folder of point ``index``.
@@ -177,6 +218,17 @@ class SweepResult:
             ``<out_dir>/points/<point id>``.
         """
         return self.out_dir / "points" / self.sweep.points[index].id
+
+
+def _values_text(values, shown: int = 4) -> str:
+    """``(3 values: 3, 6, 12)``; a long axis by its ends: ``(1200 values: 1 .. 2)``."""
+    vals = list(values)
+    text = lambda v: f"{v:g}" if isinstance(v, float) else str(v)      # noqa: E731
+    if len(vals) <= shown:
+        return f"({len(vals)} value{'s' if len(vals) != 1 else ''}: {', '.join(map(text, vals))})"
+    if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
+        return f"({len(vals)} values: {text(min(vals))} .. {text(max(vals))})"
+    return f"({len(vals)} values: {', '.join(map(text, vals[:shown - 1]))}, ..., {text(vals[-1])})"
 
 
 # ---------------------------------------------------------------------------
@@ -205,8 +257,8 @@ def _compute_point(scene_dict: dict, command: str) -> dict:
 
 def _time_row(summary: dict, timing: dict) -> dict:
     row = {"status": summary["status"], "message": summary["message"]}
-    for k in TIME_FIGURES:
-        row[k] = timing.get("wall_time_s") if k == "wall_time" else summary.get(k)
+    for name, key in _TIME_SOURCES.items():
+        row[name] = timing.get(key) if name == "wall_time_s" else summary.get(key)
     for c in CHECKS:
         row[c] = summary["checks"].get(c, {}).get("value", math.nan)
     return row
@@ -225,7 +277,7 @@ def _modal_row(res) -> dict:
         row[f"omega_{k + 1}"] = float(w)
     if res.T_star is not None:
         for k, w in enumerate(last):
-            row[f"nu_{k + 1}_hz"] = float(w / res.T_star / (2 * math.pi))
+            row[column("nu_{k}_Hz", k + 1)] = float(w / res.T_star / (2 * math.pi))
     for k, p in enumerate(res.parity_sorted[-1]):
         row[f"parity_{k + 1}"] = int(p)
     row["events"] = len(res.events)
@@ -247,14 +299,14 @@ def _row_from_disk(point_dir: Path, kind: str) -> dict | None:
     import pandas as pd
     loci = pd.read_csv(point_dir / "loci_sorted.csv")
     last = loci.iloc[-1]
-    n = sum(1 for c in loci.columns if c.startswith("omega_"))
+    n = sum(1 for c in loci.columns if re.fullmatch(r"omega_[0-9]+", c))      # not omega_d_k
     row = {"status": "ok", "message": "; ".join(summary.get("notes", [])), "n_spins": int(len(loci)),
            "gamma_last": float(last["gamma"])}
     for k in range(1, n + 1):
         row[f"omega_{k}"] = float(last[f"omega_{k}"])
-    if "nu_1_rad_s" in loci.columns:
+    if "nu_1_rad_s" in loci.columns:           # nu / (2 pi) as _modal_row computes it (a point of any version)
         for k in range(1, n + 1):
-            row[f"nu_{k}_hz"] = float(last[f"nu_{k}_rad_s"]) / (2 * math.pi)
+            row[column("nu_{k}_Hz", k)] = float(last[f"nu_{k}_rad_s"]) / (2 * math.pi)
     for k in range(1, n + 1):
         row[f"parity_{k}"] = int(last[f"parity_{k}"])
     row["events"] = len(events["events"])

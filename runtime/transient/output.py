@@ -12,8 +12,10 @@ other run's):
                       differs between two runs of the same scene on the same machine);
 * ``trajectory.npz``  all arrays (``t, theta, Omega, q, qd, tip, T, U, E, H, tau, power, work``);
 * ``trajectory.csv``  the same, one column per quantity and mode, units in the column
-                      names (``tip_m``, ``q1_m``), readable by ``pandas.read_csv`` as is;
-* ``trajectory.nc``   NetCDF (``[output] netcdf = true``): ``Result.to_xarray()``;
+                      names (``tip_m``, ``q1_m``: :mod:`runtime.io.columns`), readable by
+                      ``pandas.read_csv`` as is;
+* ``trajectory.nc``   NetCDF (``[output] netcdf = true``): ``Result.to_xarray()``, units and
+                      long names as attributes;
 * ``tip.<fmt>``, ``energy.<fmt>``  tip deflection, and energies with the work of the hub
                       torque and the power-balance residual, versus time;
 * ``free_phase.<fmt>`` while the hub turns freely (paper Fig. 4): T, U, T + U on their
@@ -91,7 +93,8 @@ def write_result(res: Result, out_dir=None, *, csv: bool | None = None, plots: b
         is replaced as a whole, a folder of other files is refused.
     csv, plots, netcdf : bool, optional
         Write ``trajectory.csv``, the figures, ``trajectory.nc`` (default: the
-        scene's ``[output]`` settings, as are the figures' format and dpi).
+        scene's ``[output]`` settings, as are the folder and the figures' format
+        and dpi: every ``[output]`` key).
     stop : StopFlag, optional
         A stop signal meanwhile is held: the plots are left out if they were not
         drawn yet, the set is completed and swapped in, and ``stop.count`` grows.

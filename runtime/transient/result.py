@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..io.columns import attrs as column_attrs, column_name
 from ..io.jsonfile import dumps
 
 __all__ = ["Result", "UNITS", "STATUSES", "column_name"]
@@ -23,14 +24,6 @@ __all__ = ["Result", "UNITS", "STATUSES", "column_name"]
 UNITS = {"t": "s", "theta": "rad", "Omega": "rad/s", "Omegadot": "rad/s^2", "q": "m", "qd": "m/s",
          "tip": "m", "T": "J", "U": "J", "E": "J", "H": "kg m^2/s", "tau": "N m", "power": "W",
          "work": "J", "dissipation": "W", "dissipated": "J"}
-
-LONG_NAMES = {"t": "time", "theta": "hub angle", "Omega": "hub speed", "q": "generalized coordinate",
-              "qd": "generalized velocity", "tip": "deflection at the monitor point",
-              "T": "kinetic energy", "U": "strain energy", "E": "total energy T + U",
-              "H": "hub angular momentum dT/dOmega", "tau": "hub torque",
-              "power": "power of the hub torque tau Omega", "work": "work of the hub torque",
-              "dissipation": "power 2R taken out by structural damping",
-              "dissipated": "energy taken out by structural damping"}
 
 #: Scalar series of a trajectory, in table order (then q1..qJ, qd1..qdJ).
 SERIES = ("t", "theta", "Omega", "tip", "T", "U", "E", "H", "tau", "power", "work")
@@ -48,11 +41,6 @@ STATUSES = {
     "stopped": "a step or wall-time budget was used up before t_end",
     "interrupted": "a stop signal (Ctrl-C, SIGTERM, SIGHUP) arrived",
 }
-
-
-def column_name(quantity: str, unit: str) -> str:
-    """``tip`` + ``m`` -> ``tip_m``; ``Omega`` + ``rad/s`` -> ``Omega_rad_s``."""
-    return f"{quantity}_" + unit.replace("^", "").replace("/", "_").replace(" ", "_")
 
 
 @dataclass
@@ -147,19 +135,25 @@ class Result:
         return pd.DataFrame(self.columns())
 
     def to_xarray(self):
-        """``xarray.Dataset`` over ``time`` (and ``mode`` = 1..J for q, qd), units and
-        long names as attributes, the scene and provenance as global attributes."""
+        """``xarray.Dataset`` over ``time`` (and ``mode`` = 1..J for q, qd); each variable
+        and coordinate has ``units`` and ``long_name`` (those of its column,
+        :mod:`runtime.io.columns`), the scene and provenance are global attributes."""
         import xarray as xr
         nx, ny = self.scene.modes.Nx, self.scene.modes.Ny
         modes = np.arange(1, self.J + 1)
-        data = {k: ("time", np.asarray(getattr(self, k)), {"units": self.units[k], "long_name": LONG_NAMES[k]})
-                for k in self.series() if k != "t"}
-        for k in ("q", "qd"):
-            data[k] = (("time", "mode"), getattr(self, k), {"units": self.units[k], "long_name": LONG_NAMES[k]})
-        coords = {"time": ("time", self.t, {"units": "s", "long_name": "time"}),
-                  "mode": ("mode", modes, {"long_name": "mode number j = (r - 1) Ny + s"}),
-                  "mode_r": ("mode", (modes - 1) // ny + 1, {"long_name": "span index r (1..Nx)"}),
-                  "mode_s": ("mode", (modes - 1) % ny + 1, {"long_name": "width index s (1..Ny)"})}
+
+        def meta(k: str) -> dict:
+            return {"units": self.units[k], "long_name": column_attrs(column_name(k, self.units[k]))["long_name"]}
+
+        data = {k: ("time", np.asarray(getattr(self, k)), meta(k)) for k in self.series() if k != "t"}
+        for k, col in (("q", "q{k}_m"), ("qd", "qd{k}_m_s")):
+            long_name = column_attrs(col)["long_name"].replace("mode k", "a mode")
+            data[k] = (("time", "mode"), getattr(self, k), {"units": self.units[k], "long_name": long_name})
+        one = {"units": "1"}
+        coords = {"time": ("time", self.t, meta("t")),
+                  "mode": ("mode", modes, {**one, "long_name": "mode number j = (r - 1) Ny + s"}),
+                  "mode_r": ("mode", (modes - 1) // ny + 1, {**one, "long_name": "span index r (1..Nx)"}),
+                  "mode_s": ("mode", (modes - 1) % ny + 1, {**one, "long_name": "width index s (1..Ny)"})}
         attrs = {"title": f"rotplate scene {self.scene.name}", "status": self.status,
                  "message": self.message, "modes": f"{nx}x{ny}",
                  "summary_json": dumps(self.summary())}

@@ -96,10 +96,51 @@ class ModalResult:
     damped_sorted: object = None
     damped_tracked: object = None
 
+    # -- display ----------------------------------------------------------
+    def _lines(self) -> list[str]:
+        p, g, n = self.problem, self.gamma, self.n_freq
+        spins = f"{g.size} spin{'s' if g.size != 1 else ''}, gamma {g[0]:g} .. {g[-1]:g}"
+        if self.Omega is not None and self.Omega.size:
+            spins += f" (Omega {self.Omega[0]:g} .. {self.Omega[-1]:g} rad/s)"
+        model = (f"{getattr(p, 'order', '?')} model, {p.Nx}x{p.Ny} modes, sigma {p.sigma:g}, "
+                 f"delta {p.delta:g}, mu {p.mu:g}")
+        if getattr(p, "prestress", "fibre") != "fibre":
+            model += f", {p.prestress} prestress"
+        if self.T_star is not None:
+            model += f"; T* = {self.T_star:.4g} s"
+        om = self.omega_sorted
+        freq = f"{n} frequencies ({self.track} tracking)"
+        if om.size:
+            ends = [(1, om[0, 0], om[-1, 0])] + ([(n, om[0, n - 1], om[-1, n - 1])] if n > 1 else [])
+            freq += ": " + ", ".join(f"omega_{k} {a:.4g} -> {b:.4g}" for k, a, b in ends)
+            if self.T_star is not None:
+                hz = om[[0, -1], 0] / self.T_star / (2 * np.pi)
+                freq += f" (f_1 {hz[0]:.4g} -> {hz[1]:.4g} Hz)"
+        kinds = [("abrupt", sum(e.kind == "abrupt" for e in self.events)),
+                 ("mild", sum(e.kind == "mild" for e in self.events)),
+                 ("exact crossing", sum(bool(e.crossing) for e in self.events))]
+        events = (f"{len(self.events)} veering event{'s' if len(self.events) != 1 else ''}"
+                  + (" (" + ", ".join(f"{c} {k}{'s' if k.endswith('crossing') and c > 1 else ''}"
+                                      for k, c in kinds if c) + ")" if self.events else "")
+                  + f", {len(self.chains)} chain{'s' if len(self.chains) != 1 else ''}")
+        lines = [f"{self.name}: {spins}", model, freq, events]
+        if self.scene is not None:
+            lines.append(f"output folder {self.scene.output.dir} (the scene's output.dir)")
+        lines += [str(x) for x in self.notes[:2]]
+        if len(self.notes) > 2:
+            lines.append(f"... {len(self.notes) - 2} more notes")
+        return lines
+
     def __repr__(self) -> str:
-        return (f"ModalResult({self.name!r}, {self.problem!r}, {self.gamma.size} spins "
-                f"[{self.gamma[0]:g}, {self.gamma[-1]:g}], n_freq={self.n_freq}, "
-                f"{len(self.events)} events)")
+        """The sweep in a few lines: spins, model, frequency range, events, where its files go."""
+        first, *rest = self._lines()
+        return "<ModalResult " + first + ("\n  " + "\n  ".join(rest) if rest else "") + ">"
+
+    def _repr_html_(self) -> str:
+        """The same summary, for notebooks."""
+        from html import escape
+        first, *rest = self._lines()
+        return f"<div><b>{escape(first)}</b><br>" + "<br>".join(escape(x) for x in rest) + "</div>"
 
     # -- frequencies ------------------------------------------------------
     @property

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from .._version import __version__
+from ..io.columns import column
 from .campbell import CampbellData, campbell
 from .modal import ModalResult
 from ..transient.output import write_files
@@ -20,33 +21,36 @@ __all__ = ["loci_csv", "crossings_csv", "campbell_curves_csv", "write_modal_outp
 
 
 def loci_csv(result: ModalResult, tracked: bool) -> bytes:
-    """CSV text of the sorted or the MAC-tracked loci."""
+    """CSV text of the sorted or the MAC-tracked loci, columns named by
+    :mod:`runtime.io.columns`: ``gamma``, ``Omega_rad_s`` (a dimensional sweep),
+    ``omega_k``, ``nu_k_rad_s`` and ``nu_k_Hz`` (with T*), ``sorted_index_k``,
+    ``parity_k``, ``step_mac_k`` (tracked) or ``parity_k`` (sorted), ``zeta_k`` and
+    ``omega_d_k`` (structural damping)."""
     n = result.n_freq
-    header, cols = ["gamma"], [result.gamma]
+    cols: dict[str, np.ndarray] = {column("gamma"): result.gamma}
+
+    def per_mode(name: str, values) -> None:
+        for i in range(n):
+            cols[column(name, i + 1)] = values[:, i]
+
     if result.Omega is not None:
-        header.append("Omega_rad_s")
-        cols.append(result.Omega)
+        cols[column("Omega_rad_s")] = result.Omega
     om = result.omega_tracked if tracked else result.omega_sorted
-    header += [f"omega_{i + 1}" for i in range(n)]
-    cols += [om[:, i] for i in range(n)]
+    per_mode("omega_{k}", om)
     if result.T_star is not None:
-        header += [f"nu_{i + 1}_rad_s" for i in range(n)]
-        cols += [om[:, i] / result.T_star for i in range(n)]
+        per_mode("nu_{k}_rad_s", om / result.T_star)
+        per_mode("nu_{k}_Hz", om / result.T_star / (2 * np.pi))
     if tracked:
-        header += [f"sorted_index_{i + 1}" for i in range(n)]
-        cols += [result.tracked_index[:, i] + 1 for i in range(n)]
-        header += [f"parity_{i + 1}" for i in range(n)]
-        cols += [result.parity_tracked[:, i] for i in range(n)]
-        header += [f"step_mac_{i + 1}" for i in range(n)]
-        cols += [result.track_quality[:, i] for i in range(n)]
+        per_mode("sorted_index_{k}", result.tracked_index + 1)
+        per_mode("parity_{k}", result.parity_tracked)
+        per_mode("step_mac_{k}", result.track_quality)
     else:
-        header += [f"parity_{i + 1}" for i in range(n)]
-        cols += [result.parity_sorted[:, i] for i in range(n)]
+        per_mode("parity_{k}", result.parity_sorted)
     damped = result.damped_tracked if tracked else result.damped_sorted
     if damped is not None:                  # structural damping: quadratic eigenproblem
-        header += [f"zeta_{i + 1}" for i in range(n)] + [f"omega_d_{i + 1}" for i in range(n)]
-        cols += [damped.zeta[:, i] for i in range(n)] + [damped.omega_d[:, i] for i in range(n)]
-    return _table(header, ([float(x) for x in row] for row in zip(*cols)))
+        per_mode("zeta_{k}", damped.zeta)
+        per_mode("omega_d_{k}", damped.omega_d)
+    return _table(list(cols), ([float(x) for x in row] for row in zip(*cols.values())))
 
 
 def _table(header: list[str], rows) -> bytes:
@@ -61,16 +65,16 @@ def _table(header: list[str], rows) -> bytes:
 
 def crossings_csv(data: CampbellData) -> bytes:
     """Crossings of the tracked curves with the engine-order lines, by speed: columns
-    ``rpm, frequency_Hz, mode, family, order`` (a dimensional diagram)."""
-    return _table(["rpm", "frequency_Hz", "mode", "family", "order"],
+    ``speed_rpm, nu_Hz, mode, family, engine_order`` (a dimensional diagram)."""
+    return _table([column(c) for c in ("speed_rpm", "nu_Hz", "mode", "family", "engine_order")],
                   ([float(c.speed), float(c.frequency), c.mode, c.family, c.order] for c in data.crossings))
 
 
 def campbell_curves_csv(data: CampbellData) -> bytes:
     """The tracked curves at the scene's spins, one row per spin and curve: columns
-    ``rpm, mode, family, frequency_Hz`` (the family of the curve's shape at that speed)."""
+    ``speed_rpm, mode, family, nu_Hz`` (the family of the curve's shape at that speed)."""
     rows = np.flatnonzero(data.on_grid)
-    return _table(["rpm", "mode", "family", "frequency_Hz"],
+    return _table([column(c) for c in ("speed_rpm", "mode", "family", "nu_Hz")],
                   ([float(data.speed[i]), c.mode, c.families[i], float(c.frequency[i])]
                    for i in rows for c in data.curves))
 
@@ -96,8 +100,8 @@ def write_modal_outputs(result: ModalResult, out_dir, *, plots: bool | None = No
                         a dimensional scene in Hz against rpm)
     * ``loci_tracked.<fmt>``  MAC-tracked loci coloured by parity
     * a dimensional sweep over two or more spins (``runtime.vibration.campbell``):
-      ``campbell_crossings.csv`` (rpm, frequency_Hz, mode, family, order) and
-      ``campbell_curves.csv`` (rpm, mode, family, frequency_Hz) (csv), ``campbell.<fmt>``
+      ``campbell_crossings.csv`` (speed_rpm, nu_Hz, mode, family, engine_order) and
+      ``campbell_curves.csv`` (speed_rpm, mode, family, nu_Hz) (csv), ``campbell.<fmt>``
     * ``nodal_mode<k>.<fmt>`` nodal-line panels of sorted mode k across spins (Figs. 7-9)
     * ``nodal_overlay_mode<k>.<fmt>`` the same lines overlaid (Fig. 10)
 

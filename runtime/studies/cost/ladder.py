@@ -19,6 +19,7 @@ import numpy as np
 
 from derive.effects import ORDERS
 
+from ...io.columns import column
 from ...plumbing.signals import Interrupted, StopFlag
 from ...scene.scene import MAX_MODES, METHODS, Scene
 from ...transient.integrate import C_METHODS, EXPLICIT_STABILITY
@@ -27,7 +28,8 @@ from ...transient.system import DIVERGENCE_LENGTHS
 
 __all__ = ["Config", "Ladder", "Run", "Timed", "run_config", "timed_simulation", "configure", "errors", "mode_step",
            "OUTPUTS", "ALL_METHODS",
-           "EXPLICIT_METHODS", "IMPLICIT_METHODS", "C_METHODS", "STABILITY", "BEAM_MODES", "CSV_COLUMNS"]
+           "EXPLICIT_METHODS", "IMPLICIT_METHODS", "C_METHODS", "STABILITY", "BEAM_MODES", "CSV_COLUMNS",
+           "RUN_COLUMNS"]
 
 OUTPUTS = ("peak", "rms")
 #: Ladder order of the integrators: C fast path, SciPy explicit, SciPy implicit.
@@ -280,7 +282,8 @@ class Run:
         """Median integration time [s] on ``clock`` ("wall" or "cpu")."""
         return self.cpu if clock == "cpu" else self.wall
 
-    def row(self) -> dict:
+    def record(self) -> dict:
+        """The run as in ``cost.json`` (``runs``): its fields by their own names."""
         c = self.config
         return {"role": self.role, "order": c.order, "Nx": c.Nx, "Ny": c.Ny, "J": c.J, "method": c.method,
                 "rtol": c.rtol, "status": self.status, "t_stop": self.t_stop, "wall": self.wall,
@@ -293,8 +296,23 @@ class Run:
                 "peak_err_int": self.peak_err_int, "rms_err_int": self.rms_err_int,
                 "energy_drift": self.energy_drift, "power_balance": self.power_balance, "message": self.message}
 
+    def row(self) -> dict:
+        """The run as a row of ``cost.csv``: :data:`CSV_COLUMNS` (:mod:`runtime.io.columns`)."""
+        rec = self.record()
+        return {name: rec[key] for name, key in RUN_COLUMNS.items()}
 
-CSV_COLUMNS = tuple(Run(Config("hoc", 1, 1, "dop853", 1e-3)).row())
+
+#: The columns of cost.csv (runtime.io.columns) -> the key of the same value in cost.json's runs.
+RUN_COLUMNS = {column(name): key for name, key in (
+    ("role", "role"), ("order", "order"), ("Nx", "Nx"), ("Ny", "Ny"), ("J", "J"), ("method", "method"),
+    ("rtol", "rtol"), ("status", "status"), ("t_stop_s", "t_stop"), ("wall_time_s", "wall"),
+    ("repeats", "repeats"), ("wall_time_min_s", "wall_min"), ("wall_time_max_s", "wall_max"),
+    ("cpu_time_s", "cpu"), ("total_time_s", "total_time"), ("cpu_share", "cpu_share"),
+    ("wall_time_estimate_s", "estimate"), ("rhs_evaluations", "nfev"), ("steps", "nstep"), ("h_omega", "h_omega"),
+    ("peak_tip_m", "peak"), ("t_peak_s", "t_peak"), ("peak_err", "peak_err"), ("rms_err", "rms_err"),
+    ("peak_err_int", "peak_err_int"), ("rms_err_int", "rms_err_int"), ("energy_drift", "energy_drift"),
+    ("power_balance", "power_balance"), ("message", "message"))}
+CSV_COLUMNS = tuple(RUN_COLUMNS)
 
 
 @contextlib.contextmanager

@@ -16,14 +16,24 @@ from ...scene.scene import Scene
 from ..execution import KernelStage
 
 
-from .ladder import _ROLES, ALL_METHODS, CSV_COLUMNS, OUTPUTS, STABILITY, Config, Ladder, Run, configure, errors, timed_simulation
+from ...io.columns import COLUMNS, column
+from .ladder import (_ROLES, ALL_METHODS, CSV_COLUMNS, OUTPUTS, RUN_COLUMNS, STABILITY, Config, Ladder, Run, configure,
+                     errors, timed_simulation)
 
-__all__ = ["Advice", "Scaling", "CostReport", "machine_info", "measured_method_costs", "MIN_CPU_SHARE"]
+__all__ = ["Advice", "Scaling", "CostReport", "machine_info", "measured_method_costs", "MIN_CPU_SHARE",
+           "SCALING_COLUMNS"]
 
 #: Below this median CPU share (CPU time / wall time of the runs) the cores were
 #: busy with other work while the ladder was timed: its wall times are then not
 #: comparable between configurations, and the advice states no speed-ups.
 MIN_CPU_SHARE = 0.8
+
+#: The columns of cost_scaling.csv (runtime.io.columns) -> the key of a row of ``Scaling.rows``
+#: (and of cost.json's ``scaling``).
+SCALING_COLUMNS = {column(name): key for name, key in (
+    ("order", "order"), ("Nx", "Nx"), ("Ny", "Ny"), ("J", "J"), ("rhs_time_s", "rhs_time"),
+    ("rhs_evaluations", "rhs_evals"), ("setup_time_s", "setup_time"), ("coef_bytes", "coef_bytes"),
+    ("n_arrays", "n_arrays"))}
 
 
 @dataclass
@@ -112,10 +122,11 @@ class Scaling:
     exponents: dict
 
     def to_csv(self) -> str:
-        cols = ["order", "Nx", "Ny", "J", "rhs_time", "rhs_evals", "setup_time", "coef_bytes", "n_arrays"]
-        lines = [",".join(cols)]
+        """``cost_scaling.csv``: :data:`SCALING_COLUMNS` (the rows' keys are those of
+        ``cost.json``'s ``scaling``)."""
+        lines = [",".join(SCALING_COLUMNS)]
         for r in self.rows:
-            lines.append(",".join(_fmt(r[c]) for c in cols))
+            lines.append(",".join(_fmt(r[key]) for key in SCALING_COLUMNS.values()))
         return "\n".join(lines) + "\n"
 
 
@@ -284,6 +295,7 @@ class CostReport:
 
     # -- output -----------------------------------------------------------
     def rows(self) -> list[dict]:
+        """The rows of ``cost.csv`` (:data:`CSV_COLUMNS`), one per run."""
         return [r.row() for r in self.runs]
 
     def to_csv(self) -> str:
@@ -295,14 +307,17 @@ class CostReport:
         return "\n".join(lines) + "\n"
 
     def columns(self) -> dict:
-        """What the CSV columns mean."""
-        return {"wall, cpu": "median integration wall / CPU time [s] of up to `repeats` runs (column repeats)",
-                "peak_err, rms_err": "relative error of the peak / RMS tip deflection against the reference "
-                                     "run (role reference)",
-                "peak_err_int, rms_err_int": f"the same against the same model at rtol {self.ladder.model_ref_rtol:g}: "
-                                             "the integration error alone",
-                "h_omega": "mean step times the highest linearized frequency (explicit C methods)",
-                "status": "ok | diverged | skipped | interrupted"}
+        """What each column of ``cost.csv`` is: ``{name: {"unit", "meaning", "json"}}``, ``json``
+        the key of the same value in ``cost.json``'s ``runs`` (:mod:`runtime.io.columns`)."""
+        own = {"status": "ok | diverged | skipped | interrupted",
+               "wall_time_s": "median integration wall time of up to `repeats` runs",
+               "cpu_time_s": "median integration CPU time of this process of up to `repeats` runs",
+               "peak_err_int": f"peak_err against the same model at rtol {self.ladder.model_ref_rtol:g}: "
+                               "the integration error alone",
+               "rms_err_int": f"rms_err against the same model at rtol {self.ladder.model_ref_rtol:g}: "
+                              "the integration error alone"}
+        return {name: {"unit": COLUMNS[name].unit, "meaning": own.get(name, COLUMNS[name].meaning), "json": key}
+                for name, key in RUN_COLUMNS.items()}
 
     def summary(self) -> dict:
         ref = self.reference
@@ -327,7 +342,7 @@ class CostReport:
             "cheapest": adv,
             "scaling": {"motion": self.scaling.motion, "exponents": self.scaling.exponents,
                         "rows": self.scaling.rows} if self.scaling else None,
-            "runs": [r.row() for r in self.runs],
+            "runs": [r.record() for r in self.runs],
         }
 
     def stability_floors(self) -> dict:
@@ -404,6 +419,8 @@ class CostReport:
 
         runs = []
         for row in data["runs"]:
+            # a record of cost.json (its own keys); a row named like cost.csv is read too
+            row = {**{key: row[name] for name, key in RUN_COLUMNS.items() if name in row}, **row}
             cfg = Config(row["order"], int(row["Nx"]), int(row["Ny"]), row["method"], float(row["rtol"]))
             r = Run(cfg, role=row["role"], status=row["status"], message=row.get("message") or "")
             for k in ("t_stop", "wall", "cpu", "total_time", "cpu_share", "estimate", "peak", "t_peak", "h_omega",
