@@ -504,7 +504,7 @@ def sweep_footprint(scene: Scene, files: bool = False) -> Footprint:
     if files and scene.output.csv:
         dimensional = scene.plate is not None
         damped = scene.damping is not None
-        per_spin = (2 + 2 * dimensional) + n * (6 + 2 * dimensional + 4 * damped)   # both loci files
+        per_spin = (2 + 2 * dimensional) + n * (6 + 4 * dimensional + 4 * damped)   # both loci files (nu in rad/s and Hz)
         written = spins * 20.0 * per_spin            # "%.15g" and a comma
         memory += 3 * written                        # the text, its copy, its bytes
     return Footprint(float(memory), float(written))
