@@ -237,16 +237,24 @@ def test_cost_scaling_small():
 def test_cli_cost_writes_and_prints(report, tmp_path, monkeypatch, capsys):
     seen = {}
 
-    def fake_cost(scene, tolerance=None, output="peak", quick=False, **kw):
-        seen.update(scene=scene.name, tolerance=tolerance, output=output, quick=quick)
+    def fake_cost(scene, tolerance=None, output="peak", quick=False, ladder=None, **kw):
+        seen.update(scene=scene.name, tolerance=tolerance, output=output, quick=quick, ladder=ladder)
         return report
     monkeypatch.setattr(C, "cost", fake_cost)
+    from runtime.cli.main import _parser
     from runtime.cli.studies import cmd_cost
     ns = argparse.Namespace(scene=str(ROOT / "scenes" / "torque60_hoc.toml"), example=None, changes=[],
-                            out=str(tmp_path / "c"), tolerance=TOL, output="peak", quick=True, repeats=3, jobs=None)
+                            out=str(tmp_path / "c"), tolerance=TOL, output="peak", quick=True, repeats=3, jobs=None,
+                            orders=None)
     assert cmd_cost(ns) == 0
     out = capsys.readouterr().out
-    assert seen == {"scene": "torque60_hoc", "tolerance": TOL, "output": "peak", "quick": True}
+    assert seen == {"scene": "torque60_hoc", "tolerance": TOL, "output": "peak", "quick": True, "ladder": None}
+    # --orders: the quick ladder of those orders, the richest (hoc) its reference
+    ns = _parser().parse_args(["cost", str(ROOT / "scenes" / "torque60_hoc.toml"), "--quick", "--orders", "zero,hoc",
+                               "--out", str(tmp_path / "c2")])
+    assert cmd_cost(ns) == 0
+    assert seen["ladder"] == dataclasses.replace(C.Ladder.quick(), orders=("zero", "hoc"))
+    assert seen["ladder"].reference_order == "hoc"
     assert "advice: tolerance 0.05" in out and "diverged" in out
     assert (tmp_path / "c" / "cost.csv").exists() and (tmp_path / "c" / "cost.json").exists()
 

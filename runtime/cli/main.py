@@ -113,6 +113,9 @@ def _parser() -> argparse.ArgumentParser:
                       help="a small ladder (1-2 minutes on the paper's scenes, instead of 10-15)")
     cost.add_argument("--jobs", type=_positive_int, default=None,
                       help="configurations run at a time (default: min(2, cores); 1 = strictly one at a time)")
+    cost.add_argument("--orders", type=_orders, metavar="ORDER,ORDER,...",
+                      help="the model orders of the ladder (default: zero, foac, hoc, exact); the richest is the "
+                           "reference")
     cost.add_argument("--repeats", type=_positive_int, default=3,
                       help="timed runs per configuration; the median is reported (default 3)")
     sw = sub.add_parser("sweep", help="a parameter study: a base scene over axes of its fields, on Dask")

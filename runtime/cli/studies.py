@@ -36,6 +36,7 @@ def cmd_cost(args) -> int:
     with stop_requests(flag):      # from here on a stop signal only sets the flag: it is handled once
         try:
             report = cost(scene, tolerance=args.tolerance, output=args.output, quick=args.quick,
+                          ladder=_ladder(args),
                           repeats=args.repeats, jobs=args.jobs, log=_log, stop=flag)
         except Interrupted as err:
             return _stopped("cost", err)
@@ -48,6 +49,16 @@ def cmd_cost(args) -> int:
           + ("the ladder is incomplete; " if report.stop_signal is not None else "")
           + f"the runs that finished are in {out}", file=sys.stderr)
     return exit_status(signum)
+
+
+def _ladder(args):
+    """The ladder ``--quick`` and ``--orders`` ask for (None: the study's default)."""
+    if args.orders is None:
+        return None
+    import dataclasses
+
+    from ..studies.cost.ladder import Ladder
+    return dataclasses.replace(Ladder.quick() if args.quick else Ladder.default(), orders=args.orders)
 
 
 def _print_cost(report, files: list, out: Path) -> None:
