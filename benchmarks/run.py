@@ -2,7 +2,7 @@
 measured number, with date, machine, load average, versions, command) and
 render ``docs/benchmarks.md`` from it.
 
-Usage: python benchmarks/run.py [NAME ...]     (names: kernels, simulate, modal, sweep, exact, startup)
+Usage: python benchmarks/run.py [NAME ...]     (names: kernels, simulate, modal, sweep, exact, startup, ensemble)
        python benchmarks/run.py --render       (docs/benchmarks.md from the results file)
        python benchmarks/run.py --no-pydy ...  (skip the PyDy baseline)
 
@@ -22,7 +22,7 @@ from common import ROOT, machine_info, versions
 import runtime  # noqa: F401  (pins BLAS threads)
 
 BENCHES = {"kernels": "bench_kernels", "simulate": "bench_simulate", "modal": "bench_modal", "sweep": "bench_sweep",
-           "exact": "bench_exact", "startup": "bench_startup"}
+           "exact": "bench_exact", "startup": "bench_startup", "ensemble": "bench_ensemble"}
 RESULTS = ROOT / "benchmarks" / "results.json"
 DOC = ROOT / "docs" / "benchmarks.md"
 

@@ -48,6 +48,8 @@ def build(structure_name: str) -> dict[str, str]:
         if structure_name not in STANDARD_VARIANTS:
             break
         files.update(codegen.render_variant(data, effects))
+        if "exact" not in data:                  # the lane-batched kernel of the ensemble integrator
+            files.update(codegen.render_lanes(data, effects))
         prefixes.append(f"{structure_name}_{order}")
     files[f"{structure_name}_cdef.h"] = codegen.render_cdef(data, prefixes)
     return files
@@ -58,7 +60,8 @@ def main(argv=None) -> int:
     out = Path(argv[0] if argv else Path(__file__).resolve().parent.parent / "generated")
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    files = {"contract.h": codegen.env().get_template("contract.h.j2").render(generator=export.GENERATOR)}
+    files = {"contract.h": codegen.env().get_template("contract.h.j2").render(generator=export.GENERATOR),
+             "contract_lanes.h": codegen.render_lanes_header(export.GENERATOR)}
     for name in STRUCTURES:
         files.update(build(name))
     for fname, text in sorted(files.items()):

@@ -357,3 +357,49 @@ def render_cdef(data: dict, prefixes, motions=("free", "prescribed")) -> str:
     return env().get_template("cdef.h.j2").render(
         structure=data["structure"], params=data["params"], tensors=data["tensors"],
         prefixes=prefixes, motions=motions, exact="exact" in data)
+
+
+# -- lane-batched kernels (the ensemble integrator, runtime/native/csrc/ensemble.c) -----------------
+
+#: The per-lane values of a lane kernel's statements (GCC vectors of K doubles): a
+#: power of one of them is written as products (``lane_powi``), a declared scalar
+#: accumulator starts as the zero vector; everything else is the one-lane text.
+LANE_SCALARS = ("Omega", "tau")
+
+
+def _lane_line(line: str) -> str:
+    """One statement of a one-lane kernel as the lane kernel's (``templates/lanes.c.j2``)."""
+    import re
+    names = "|".join(LANE_SCALARS)
+    line = re.sub(rf"\bpow\(({names}), (\d+)\)", r"lane_powi(\1, \2)", line)
+    if line.startswith("double ") and line.endswith(";"):
+        decls = [d.split("=")[0].strip() for d in line[len("double "):-1].split(",")]
+        return "lane_t " + ", ".join(f"{d} = LZERO" for d in decls) + ";"
+    return line.replace("NULL", "((const double *)0)")
+
+
+def render_lanes(data: dict, effects) -> dict[str, str]:
+    """The lane-batched free-hub mass matrix and forces of one effect set of a polynomial
+    structure (the quadrature scheme's statements, ``templates/lanes.c.j2``):
+    ``{<prefix>_lanes.c: text}``; functions ``<prefix>_lanes_free_mass_forces`` and
+    ``<prefix>_lanes_work_size``."""
+    if "exact" in data:
+        raise ValueError("the exact order has no lane-batched kernel")
+    effects = tuple(e for e in data["effects"] if e in set(effects))
+    prefix = f"{data['structure']}_{variant_id(data, effects)}"
+    tables = Q.Tables()
+    body = _function_bodies(data, effects, "quadrature", tables)["free_mass_forces"]
+    work = _work_size([size for size, _ in body.partials.values()] + list(body.temps.values()))
+    src = env().get_template("lanes.c.j2").render(
+        structure=data["structure"], prefix=prefix, generator=data["generator"], body=body, work=work,
+        lines=[_lane_line(line) for line in body.lines],
+        param_decl="const double " + ", ".join(f"{p} = s->{p}" for p in data["params"]) + ";",
+        param_void=" ".join(f"(void){p};" for p in data["params"]))
+    if any(f"pow({n}," in src for n in LANE_SCALARS):
+        raise ValueError(f"{prefix}: a power of a lane value the lane kernel cannot write")
+    return {f"{prefix}_lanes.c": src}
+
+
+def render_lanes_header(generator: str) -> str:
+    """``contract_lanes.h``: the contractions of the lane kernels."""
+    return env().get_template("contract_lanes.h.j2").render(generator=generator)

@@ -48,6 +48,7 @@ _EXPORTS = {
     "tip_shape": ("runtime.model.coefficients", "tip_shape"),
     # analyses and studies
     "simulate": ("runtime.transient.simulate", "simulate"),
+    "simulate_many": ("runtime.transient.ensemble", "simulate_many"),
     "Result": ("runtime.transient.result", "Result"),
     "write_result": ("runtime.transient.output", "write_result"),
     "modal": ("runtime.vibration.modal", "modal"),

@@ -295,6 +295,9 @@ def test_results_equal_the_points_run_one_by_one(tmp_path, client):
         data = np.load(tmp_path / "out" / "points" / p.id / "trajectory.npz")
         np.testing.assert_array_equal(data["q"], alone.q)
         assert load_scene(tmp_path / "out" / "points" / p.id / "scene.toml") == p.scene
+        # hoc points ran in the ensemble integrator (bit for bit the run above), zero's alone
+        how = json.loads((tmp_path / "out" / "points" / p.id / "summary.json").read_text())["diagnostics"]["ensemble"]
+        assert how == {"lanes": 4} if p.scene.order == "hoc" else ("block solve" in how["alone"]), how
     ds = res.to_xarray()
     assert ds["peak_tip_m"].dims == ("motion.tau0", "model.order")
     assert float(ds["peak_tip_m"].sel({"motion.tau0": 6.0, "model.order": "hoc"})) == \
@@ -328,7 +331,7 @@ def test_a_worker_that_dies_is_retried_once_then_the_point_is_failed(tmp_path, c
     # 600 s of this 2x2 model within the killer's waits)
     axes = '[[sweep.axis]]\nfield = "time.t_end"\nvalues = [0.1, 60000.0, 0.2]\n'
     sw = load_sweep(_sweep_file(tmp_path, axes), changes={"modes.Nx": 2, "modes.Ny": 2, "output.plots": False})
-    long_key = f"rotplate-point-{sw.points[1].id}-"
+    long_key = f"rotplate-points-{sw.points[1].id}-"      # a task of time points, here one each
     kills = []
 
     def killer():

@@ -97,6 +97,10 @@ CLUSTER_EXIT_STATUS = 69
 SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 #: Points in flight per worker thread (and at least MIN_WINDOW): enough to keep every worker busy.
 WINDOW_PER_THREAD, MIN_WINDOW = 4, 16
+#: Time points per task, at most, and the ensemble integrator's lanes on a worker: points of
+#: one model run together, each with its own steps (runtime.transient.ensemble); 4 lanes
+#: of 8 points gave 2.6x the points per second of one at a time at hoc 3 x 4 (make bench)
+ENSEMBLE_POINTS, ENSEMBLE_LANES = 8, 4
 #: Finished rows that may wait for an earlier point still running before no further point is submitted.
 BACKLOG = 10_000
 #: Seconds between two tables for a reader, at least (and at least 20 times what writing one took).
@@ -235,24 +239,52 @@ def _values_text(values, shown: int = 4) -> str:
 # the work of one point (runs on a Dask worker)
 
 
-def _compute_point(scene_dict: dict, command: str) -> dict:
-    """Validate and run one point; return its files (as bytes, the point's own output
-    settings) and its row."""
+def _compute_modal_point(scene_dict: dict) -> dict:
+    """Validate and run one modal point; return its files (as bytes, the point's own
+    output settings) and its row."""
     from ..plumbing.threads import limit_blas_threads
     limit_blas_threads()
     from ..scene.scene import scene_from_dict
-    scene = scene_from_dict(scene_dict, check_output=False)
-    o = scene.output
-    if scene.kind == "time":
-        from ..transient.output import result_files
-        from ..transient.simulate import simulate
-        res = simulate(scene, command=command)
-        return {"files": result_files(res, csv=o.csv, plots=o.plots, netcdf=o.netcdf),
-                "row": _time_row(res.summary(), res.timing())}
     from ..vibration.modal import modal
     from ..vibration.output import modal_files
+    scene = scene_from_dict(scene_dict, check_output=False)
     res = modal(scene)
-    return {"files": modal_files(res, plots=o.plots, csv=True), "row": _modal_row(res)}
+    return {"files": modal_files(res, plots=scene.output.plots, csv=True), "row": _modal_row(res)}
+
+
+def _compute_time_points(scene_dicts: list, commands: list) -> list:
+    """Validate and run several time points in one task: together in the ensemble
+    integrator where their model allows it (:func:`runtime.transient.ensemble.simulate_many`,
+    ``ENSEMBLE_LANES`` lanes: bit for bit the runs of ``simulate``), else one at a time.  One entry per point: its files and row, or ``{"error": text}``."""
+    from ..plumbing.threads import limit_blas_threads
+    limit_blas_threads()
+    from ..scene.scene import scene_from_dict
+    from ..transient.ensemble import simulate_many
+    from ..transient.output import result_files
+    out: list = [None] * len(scene_dicts)
+    ready = []
+    for k, d in enumerate(scene_dicts):
+        try:
+            ready.append((k, scene_from_dict(d, check_output=False)))
+        except Exception as e:           # the point's own problem: its row says so, the others go on
+            out[k] = {"error": f"{type(e).__name__}: {' '.join(str(e).split())}"}
+    try:
+        results = simulate_many([s for _, s in ready], lanes=ENSEMBLE_LANES, command=[commands[k] for k, _ in ready])
+    except Exception:                    # one point spoils the batch: run each by itself, to know which
+        results = [None] * len(ready)
+    for (k, scene), res in zip(ready, results):
+        try:
+            if res is None:
+                res = simulate_many([scene], lanes=ENSEMBLE_LANES, command=commands[k])[0]
+            how = res.diagnostics.get("ensemble", {})
+            # which lane and batch a point ran in depends on its neighbours; its results do not
+            res.diagnostics["ensemble"] = {key: how[key] for key in ("lanes", "alone") if key in how}
+            o = scene.output
+            out[k] = {"files": result_files(res, csv=o.csv, plots=o.plots, netcdf=o.netcdf),
+                      "row": _time_row(res.summary(), res.timing())}
+        except Exception as e:
+            out[k] = {"error": f"{type(e).__name__}: {' '.join(str(e).split())}"}
+    return out
 
 
 def _time_row(summary: dict, timing: dict) -> dict:
@@ -765,7 +797,8 @@ class _Driver:
         self.table = _Table([a.field for a in sw.axes])
         self.result = SweepResult(replace(sw, out_dir=out), out)
         self.local: _Local | None = None
-        self.in_flight: dict = {}            # future -> Point
+        self.in_flight: dict = {}            # future -> tuple of Points (one, or a batch of time points)
+        self.batch: list = []                # time points waiting to be submitted together
         self.frontier = 0                    # points below it are settled or in flight
         self.window = MIN_WINDOW
         self.window_at = 0.0
@@ -859,9 +892,34 @@ class _Driver:
                 if self.stop:
                     self._settle(i, _pending(p), bar)
                     return
-            f = self.client.submit(_compute_point, p.scene.to_dict(), f"{self.command} (point {i}, id {p.id})",
+            if kind == "time":
+                self.batch.append(p)
+                if len(self.batch) >= self._batch_size():
+                    self._submit_batch()
+                continue
+            f = self.client.submit(_compute_modal_point, p.scene.to_dict(),
                                    key=f"rotplate-point-{p.id}-{self.run_key}", pure=False)
-            self.in_flight[f] = p
+            self.in_flight[f] = (p,)
+        if self.batch and not self.stop and (len(self.in_flight) < self._window() or self.frontier >= len(points)):
+            self._submit_batch()
+
+    def _command_of(self, p: Point) -> str:
+        return f"{self.command} (point {p.index}, id {p.id})"
+
+    def _batch_size(self) -> int:
+        """Time points per task: ENSEMBLE_POINTS, fewer when the points left would not give
+        every worker thread two tasks."""
+        threads = max(1, self.window // WINDOW_PER_THREAD)
+        left = len(self.sw.points) - self.frontier + len(self.batch)
+        return max(1, min(ENSEMBLE_POINTS, -(-left // (2 * threads))))
+
+    def _submit_batch(self) -> None:
+        # a batch of one runs the same way: a point's files never depend on its neighbours
+        batch, self.batch = tuple(self.batch), []
+        f = self.client.submit(_compute_time_points, [p.scene.to_dict() for p in batch],
+                               [self._command_of(p) for p in batch],
+                               key=f"rotplate-points-{batch[0].id}-{len(batch)}-{self.run_key}", pure=False)
+        self.in_flight[f] = batch
 
     def _window(self) -> int:
         if self.client is not None and time.monotonic() - self.window_at > 1.0:
@@ -902,11 +960,31 @@ class _Driver:
             self.lost = f"lost the connection to the Dask scheduler{' at ' + where if where else ''}"
             return
         for f in done:
-            p = self.in_flight.pop(f)
-            self._settle(p.index, self._finished(f, p), bar)
+            for p, row in zip(*self._finished_all(f, self.in_flight.pop(f))):
+                self._settle(p.index, row, bar)
         if self.local is not None:
             self.local.check()
         self._publish_now()
+
+    def _finished_all(self, future, points: tuple) -> tuple[tuple, list]:
+        """(points, their rows) of a finished task: a modal point, or a batch of time points."""
+        if self.sw.base.kind != "time":
+            return points, [self._finished(future, points[0])]
+        try:
+            outs = future.result()
+        except Exception:                # the whole task failed: each point's row says how
+            return points, [self._finished(future, p) for p in points]
+        return points, [self._saved(p, out) for p, out in zip(points, outs)]
+
+    def _saved(self, p: Point, out: dict) -> dict:
+        """Save one point's files (``out`` from a worker); its row."""
+        if "error" in out:
+            return _row(p.index, p.changes, p.id, {"status": "failed", "message": out["error"]})
+        with ResultDir(self.points_dir / p.id) as rd:
+            for name, data in out["files"].items():
+                rd.write_bytes(name, data)
+        self.result.computed += 1
+        return _row(p.index, p.changes, p.id, out["row"])
 
     def _finished(self, future, p: Point) -> dict:
         """Save a finished point (or record why it failed); its row."""
@@ -920,14 +998,10 @@ class _Driver:
         except Exception as e:           # the point raised: record it, the others go on
             return _row(p.index, p.changes, p.id, {"status": "failed",
                                                    "message": f"{type(e).__name__}: {' '.join(str(e).split())}"})
-        with ResultDir(self.points_dir / p.id) as rd:
-            for name, data in out["files"].items():
-                rd.write_bytes(name, data)
-        self.result.computed += 1
-        return _row(p.index, p.changes, p.id, out["row"])
+        return self._saved(p, out)
 
     def _in_flight_rows(self) -> dict[int, dict]:
-        return {p.index: _pending(p) for p in self.in_flight.values()}
+        return {p.index: _pending(p) for batch in self.in_flight.values() for p in batch}
 
     def _publish_now(self) -> None:
         """The table so far, for a reader: at most every TABLE_EVERY seconds, and never more
@@ -945,6 +1019,8 @@ class _Driver:
     def _release(self) -> None:
         """The points still in flight become pending rows; their tasks are cancelled."""
         rows = self._in_flight_rows()
+        rows.update({p.index: _pending(p) for p in self.batch})
+        self.batch.clear()
         if self.in_flight and self.lost is None:
             with contextlib.suppress(Exception):        # a closing client: nothing left to cancel
                 self.client.cancel(list(self.in_flight))

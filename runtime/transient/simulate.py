@@ -54,7 +54,7 @@ from .observables import add_dissipation, observables
 from .result import Result
 from .system import System
 
-__all__ = ["simulate", "model_for", "run_footprint", "check_run_size", "check_memory", "Footprint",
+__all__ = ["simulate", "model_for", "finish_result", "run_footprint", "check_run_size", "check_memory", "Footprint",
            "MAX_RESULT_MEMORY"]
 
 #: Largest memory [bytes] the results of one run (or one modal sweep) may need, as
@@ -209,6 +209,28 @@ def _check_model(model: Model, scene: Scene) -> None:
                          "runs: build it with runtime.build_model for this scene (or leave model out)")
 
 
+def finish_result(res: Result, scene: Scene, model: Model, system: System, stop: StopFlag) -> None:
+    """What every integrated run gets after its integration (``res`` holds its
+    trajectory, status, counts and times): its stop signal and stop time, the
+    physics checks, the order's model error (a run far outside its order's
+    validity becomes ``invalid``) and, if the scene asks, its mode truncation.
+    Shared by :func:`simulate` and the ensemble integrator's points."""
+    res.stop_signal = stop.signum
+    res.t_stop = float(res.t[-1]) if res.t.size else 0.0
+    res.free_from = system.drive.free_from
+    res.checks = physics_checks(res, system.drive.free_from, scene.integrator.rtol)
+    families = model.configuration.families
+    omega_1 = _first_frequency(model) if scene.order == "zero" and not families else None
+    err = res.checks["model_error"] = model_error(res, scene.order, scene.body.length, omega_1, families)
+    if res.status == "ok" and err["value"] > MODEL_ERROR_INVALID:
+        res.status = "invalid"
+        res.message = (f"the estimated model error of the peak is {err['value']:.0%} (order {scene.order}, "
+                       f"peak {res.peak_tip[0]:.3g} m = {err['peak_over_length']:.2g} body lengths): far "
+                       "outside the order's validity; order exact is right here")
+    if scene.check_modes:
+        res.checks["mode_truncation"] = mode_truncation(scene, res, stop)
+
+
 def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None,
              command: str | None = None, stop: StopFlag | None = None) -> Result:
     """Integrate a time-domain scene (see the module docstring).
@@ -272,20 +294,7 @@ def simulate(scene: Scene, *, progress: bool = False, model: Model | None = None
                                           f"interrupted by {stop.name}")
     res.status, res.message, res.nfev, res.nstep = status, message, int(nfev), int(nstep)
     res.wall_time, res.cpu_time, res.started = wall, cpu, started
-    res.stop_signal = stop.signum
-    res.t_stop = float(res.t[-1]) if res.t.size else 0.0
-    res.free_from = system.drive.free_from
-    res.checks = physics_checks(res, system.drive.free_from, integ.rtol)
-    families = model.configuration.families
-    omega_1 = _first_frequency(model) if scene.order == "zero" and not families else None
-    err = res.checks["model_error"] = model_error(res, scene.order, scene.body.length, omega_1, families)
-    if res.status == "ok" and err["value"] > MODEL_ERROR_INVALID:
-        res.status = "invalid"
-        res.message = (f"the estimated model error of the peak is {err['value']:.0%} (order {scene.order}, "
-                       f"peak {res.peak_tip[0]:.3g} m = {err['peak_over_length']:.2g} body lengths): far "
-                       "outside the order's validity; order exact is right here")
-    if scene.check_modes:
-        res.checks["mode_truncation"] = mode_truncation(scene, res, stop)
+    finish_result(res, scene, model, system, stop)
     if integ.method in C_METHODS and res.nstep:
         res.diagnostics["stiffness"] = stiffness_diagnosis(model, res, integ.method)
     res.provenance = provenance(kernel=model.kernel_info(), command=command)
