@@ -47,8 +47,12 @@ def build(structure_name: str) -> dict[str, str]:
     for order, effects in data["orders"].items():
         if structure_name not in STANDARD_VARIANTS:
             break
-        files.update(codegen.render_variant(data, effects))
-        if "exact" not in data:                  # the lane-batched kernel of the ensemble integrator
+        variant = codegen.render_variant(data, effects)
+        files.update(variant)
+        # the lane-batched kernel of the ensemble integrator, where a one-point run solves by
+        # Cholesky as the lanes do (a constant modal mass is solved by blocks: never in lanes)
+        meta = json.loads(variant[f"{structure_name}_{order}.json"])
+        if "exact" not in data and not meta["constant_mass"].get("Mmn"):
             files.update(codegen.render_lanes(data, effects))
         prefixes.append(f"{structure_name}_{order}")
     files[f"{structure_name}_cdef.h"] = codegen.render_cdef(data, prefixes)
