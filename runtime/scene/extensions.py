@@ -23,13 +23,13 @@ from derive.effects import EFFECTS, effects_of_order
 
 from ..model.configuration import Configuration
 from ..model.equations import equations
-from ..model.parts import Damping, Tip
-from .fields import _NON_NEGATIVE, _POSITIVE, _Range, _Section
+from ..model.parts import SETTING_ANGLE, Damping, Tip
+from .fields import _NON_NEGATIVE, _POSITIVE, _Section
 
 __all__ = ["read_setting_angle", "read_tip", "read_damping", "SECTION_READERS", "check_family", "extended_effects",
            "resolved_effects", "vanishing_core"]
 
-_SETTING_ANGLE = _Range(-360.0, 360.0)
+_SETTING_ANGLE = SETTING_ANGLE
 
 
 def read_setting_angle(s: _Section) -> float:

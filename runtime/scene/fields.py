@@ -9,39 +9,15 @@ from __future__ import annotations
 
 import math
 
+from ..model.parts import NON_NEGATIVE, POISSON, POSITIVE, Bound
 from ..plumbing.errors import NO_VALUE, SceneError
 from .sections import _SECTION_KEYS
 
-
-
-class _Range:
-    """A numeric interval with its own English description."""
-
-    def __init__(self, lo=-math.inf, hi=math.inf, lo_open=False, hi_open=False):
-        self.lo, self.hi, self.lo_open, self.hi_open = lo, hi, lo_open, hi_open
-
-    def contains(self, x: float) -> bool:
-        above = x > self.lo if self.lo_open else x >= self.lo
-        below = x < self.hi if self.hi_open else x <= self.hi
-        return above and below
-
-    def text(self) -> str:
-        if self.hi == math.inf:
-            return "a finite number" if self.lo == -math.inf else \
-                f"{'>' if self.lo_open else '>='} {_num(self.lo)}"
-        return (f"in {'(' if self.lo_open else '['}{_num(self.lo)}, {_num(self.hi)}"
-                f"{')' if self.hi_open else ']'}")
-
-
-def _num(x: float) -> str:
-    """Compact number for range texts: 0, 0.5, 1e-14, 1e+06."""
-    return str(int(x)) if float(x).is_integer() and abs(x) < 1e6 else f"{x:g}"
-
+#: the scene files' intervals are the physical parts' (one description of a range)
+_Range = Bound
 
 _FINITE = _Range()
-_POSITIVE = _Range(0.0, lo_open=True)
-_NON_NEGATIVE = _Range(0.0)
-_POISSON = _Range(-1.0, 0.5, lo_open=True, hi_open=True)
+_POSITIVE, _NON_NEGATIVE, _POISSON = POSITIVE, NON_NEGATIVE, POISSON
 
 _REQUIRED = object()
 
