@@ -53,8 +53,19 @@ def installed(tmp_path_factory):
     return {"venv": venv, "wheel": wheels[0], "tmp": tmp}
 
 
-def _in_venv(installed, *args, cwd):
-    env = _clean_env(ROTPLATE_CACHE=installed["tmp"] / "kernels")
+def _in_venv(installed, *args, cwd, session_cache: bool = False):
+    """A command of the installed wheel, in a fresh shell's environment, on the wheel's own
+    empty kernel cache (first use); with ``session_cache`` on the test session's cache and
+    kernel settings instead: the wheel's sources are the checkout's, so its kernels are the
+    ones the session has compiled (the docs' blocks need not compile them again)."""
+    if session_cache:
+        from runtime.native.cache import configured_cache
+        settings = {"ROTPLATE_CACHE": configured_cache()[0]}
+        if os.environ.get("ROTPLATE_SPECIALIZE") is not None:
+            settings["ROTPLATE_SPECIALIZE"] = os.environ["ROTPLATE_SPECIALIZE"]
+        env = _clean_env(**settings)
+    else:
+        env = _clean_env(ROTPLATE_CACHE=installed["tmp"] / "kernels")
     return subprocess.run([str(installed["venv"] / "bin" / args[0]), *args[1:]], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=600)
 
@@ -195,7 +206,7 @@ def test_docs_python_block_runs_as_shown(block, installed, tmp_path):
     if block.skip:
         pytest.skip(f"{block.id}: {block.skip}")
     (tmp_path / "snippet.py").write_text(block.text + "\n")
-    p = _in_venv(installed, "python", "snippet.py", cwd=tmp_path)
+    p = _in_venv(installed, "python", "snippet.py", cwd=tmp_path, session_cache=True)
     assert p.returncode == 0, f"{block.id}:\n{block.text}\n---\n{p.stderr[-3000:]}"
 
 
@@ -223,9 +234,9 @@ def test_docs_command_lines_exist_and_the_quick_ones_run(installed, tmp_path):
             continue
         if sub is not None:
             _parser().parse_args(words)                          # raises SystemExit on a bad line
-        if is_long(cmd):
+        if is_long(cmd) or words[:2] == ["cache", "clear"]:      # never clear the session's kernels
             continue
-        p = _in_venv(installed, "rotplate", *words, cwd=tmp_path)
+        p = _in_venv(installed, "rotplate", *words, cwd=tmp_path, session_cache=True)
         assert p.returncode == 0, f"{block.id}: {cmd}\n{p.stderr[-2000:]}"
         ran += 1
     assert ran >= 3
