@@ -33,6 +33,17 @@ matrix has cond ~ 500) and computes the LARGEST eigenvalues of the inverse,
 frequency reported.  docs/modal.md has the measured table (naive float
 ``eigh(K, M)``: 2.5e-11 at 12 x 12; ours: 2e-15, vs a 32-digit reference).
 
+Sweeps over many spins (:meth:`StandardPencil.solve_many`, ``eigenvalues``)
+use the same idea once per pencil instead of once per spin: with ``A0 = L L^T``
+and ``L^-1 A2 L^-T = Q diag(dg) Q^T``, ``A(gamma)^-1 = U S^2 U^T`` (``U = L^-T Q``,
+``S = (1 + gamma^2 dg)^-1/2``), so the ``1/lam`` are the eigenvalues of
+``S (U^T U) S``, formed in ``m^2`` operations.  Per spin the C code
+(``eigen_pencil_sweep`` in runtime/native/csrc/eigen.c) reduces it to
+tridiagonal form, continues the wanted eigenvalues from the neighbouring spins
+by Newton steps certified with Sturm counts, and takes the vectors from twisted
+factorizations checked by their residuals; QL and the full eigensolver are
+its fallbacks (tests/test_modal_fast.py holds it to LAPACK's eigh).
+
 The problem also has an exact symmetry: reflection ``zeta -> 1 - zeta`` maps
 ``Y_s`` to ``(-1)^s Y_s``; no term couples even and odd ``s``, and ``T``
 keeps the split.  The standard matrix is therefore block diagonal: symmetric
@@ -209,6 +220,18 @@ def _as_fraction(x) -> Fraction:
 
 _POOLS: dict[int, ThreadPoolExecutor] = {}
 _MIN_CHUNK = 64        # spins per thread below which splitting costs more than it saves
+#: spins the native sweep solves as one continuation (the first from scratch): a
+#: result depends only on the spins of its segment, so threads split at multiples
+_SEGMENT = 128
+
+
+def _segment_jobs(G: int, workers: int) -> list[tuple[int, int, int]]:
+    """``(job, lo, hi)`` spans of ``G`` spins for ``workers`` threads, split at
+    multiples of ``_SEGMENT`` (at least one job)."""
+    nseg = -(-G // _SEGMENT)
+    workers = max(1, min(workers, nseg))
+    cuts = sorted({min(G, _SEGMENT * round(nseg * k / workers)) for k in range(workers + 1)} | {0, G})
+    return [(k, lo, hi) for k, (lo, hi) in enumerate(zip(cuts[:-1], cuts[1:])) if hi > lo]
 
 
 def _pool(workers: int) -> ThreadPoolExecutor:
@@ -282,20 +305,137 @@ class StandardPencil:
         """The ``n`` lowest eigenpairs at each spin: ``lam = omega^2`` (G, n) ascending,
         ``Y`` (G, J, n) orthonormal eigenvectors (``theta = T y``), ``parity`` (G, n).
 
-        Solved per parity block with :func:`lowest_eigenpairs` (Cholesky, then the
-        largest eigenvalues of the inverse), merged in ascending order.  With
-        ``fix_signs`` each vector's largest coordinate is made positive.
+        Solved per parity block and merged in ascending order, by the native sweep
+        (:meth:`_sweep`: the spin-independent reduction ``A(gamma)^-1 = U S^2 U^T``,
+        one Householder tridiagonalization per spin and block, certified Newton
+        eigenvalues from the neighbouring spins, twisted-factorization vectors;
+        ``runtime/native/csrc/eigen.c``), or where that is not available (``A0`` not
+        positive definite, no C compiler) by :func:`lowest_eigenpairs` at every spin
+        (Cholesky, then the largest eigenvalues of the inverse).  With ``fix_signs``
+        each vector's largest coordinate is made positive.
 
-        The spins are independent: long sweeps are split over
-        :func:`runtime.plumbing.threads.worker_threads` threads (the C eigensolver is
-        called through cffi, which releases the GIL), with results
-        bit-identical to one thread."""
+        Long sweeps are split over :func:`runtime.plumbing.threads.worker_threads`
+        threads (the C code is called through cffi, which releases the GIL) at
+        multiples of the sweep's segment, with results bit-identical to one thread."""
         g = np.atleast_1d(np.asarray(gammas, dtype=float))
+        if self._native_sweep() is not None and g.size and min(int(n), self.J) > 0:
+            return self._sweep(g, n, vectors=True, fix_signs=fix_signs)
         workers = min(worker_threads(), g.size // _MIN_CHUNK)
         if workers <= 1:
             return self._solve_chunk(g, n, fix_signs)
         parts = _pool(workers).map(lambda c: self._solve_chunk(c, n, fix_signs), np.array_split(g, workers))
         return tuple(np.concatenate(p) for p in zip(*parts))
+
+    # -- the native sweep ----------------------------------------------------
+    def _native_sweep(self):
+        """The spin-independent data of the native sweep, computed once: per parity
+        block ``A0 = L L^T``, ``L^-1 A2 L^-T = Q diag(dg) Q^T``, ``U = L^-T Q`` and
+        ``C = U^T U`` (accumulated in extended precision, rounded once), so that
+        ``A(gamma)^-1 = U S^2 U^T`` with ``S = (1 + gamma^2 dg)^-1/2`` and the largest
+        eigenvalues ``1/lam`` are those of ``S C S``.  None when ``A0`` is not
+        positive definite or the C module is not available (then every spin is
+        solved by :func:`lowest_eigenpairs`).  Computed once per pencil (it is
+        immutable) and not pickled."""
+        cached = getattr(self, "_native", 0)
+        if cached == 0:
+            cached = self._native = self._native_data()
+        return cached
+
+    def _native_data(self):
+        mod = _eigen_module()
+        if mod is None:
+            return None
+        ms, Cs, dgs, Us = [], [], [], []
+        for b0, b2 in zip(self._block0, self._block2):
+            m = b0.shape[0]
+            try:
+                L = np.linalg.cholesky(b0)
+            except np.linalg.LinAlgError:
+                return None
+            Li = np.tril(np.linalg.solve(L, np.eye(m)))      # L^-1 (lower triangular), refined
+            Ll, Lil = L.astype(np.longdouble), Li.astype(np.longdouble)    # once in extended precision
+            Lil = Lil + Lil @ (np.eye(m, dtype=np.longdouble) - Ll @ Lil)
+            Hl = Lil @ b2.astype(np.longdouble) @ Lil.T
+            dg, Q = np.linalg.eigh(((Hl + Hl.T) / 2).astype(float))
+            Ul = Lil.T @ Q.astype(np.longdouble)
+            U = Ul.astype(float)
+            Ul = U.astype(np.longdouble)
+            Cl = Ul.T @ Ul
+            # ordered by C's diagonal, ascending: B = S C S is then graded with its small
+            # entries first, which the top-down Householder reduction in C meets first,
+            # and the small eigenvalues mu keep their digits (lam_1..8 to ~2e-15 at
+            # 12 x 12 against 32-digit references; ~2e-14 in the order of dg)
+            o = np.argsort(np.diag(Cl).astype(float), kind="stable")
+            Cl, U, dg = Cl[np.ix_(o, o)], U[:, o], dg[o]
+            C = ((Cl + Cl.T) / 2).astype(float)
+            if not (np.isfinite(C).all() and np.isfinite(U).all() and np.isfinite(dg).all()):
+                return None
+            ms.append(m)
+            Cs.append(C.ravel())
+            dgs.append(dg)
+            Us.append(np.ascontiguousarray(U).ravel())
+        arrays = (np.array(ms, dtype=np.intc), np.ascontiguousarray(np.concatenate(Cs)),
+                  np.ascontiguousarray(np.concatenate(dgs)), np.ascontiguousarray(np.concatenate(Us)),
+                  np.ascontiguousarray(np.concatenate(self.blocks), dtype=np.intc),
+                  np.array(self.block_parity, dtype=np.intc))
+        ffi = mod.ffi
+        const = (len(ms),) + tuple(ffi.from_buffer("int[]" if a.dtype == np.intc else "double[]", a) for a in arrays)
+        # (msz, C, dg, U, rows, bpar), then for the call: the module's ffi and lib and
+        # eigen_pencil_sweep's arguments nb .. bpar (the cdata keep the arrays alive)
+        return arrays + (ffi, mod.lib, const)
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state.pop("_native", None)             # C pointers: rebuilt where it is used
+        return state
+
+    def _sweep(self, g: np.ndarray, n: int, vectors: bool = True, fix_signs: bool = True, mode: int = 0,
+               stats: np.ndarray | None = None):
+        """:meth:`solve_many` (``vectors``) or :meth:`eigenvalues` by the native sweep
+        (``eigen_pencil_sweep`` in runtime/native/csrc/eigen.c, whose comment has
+        the algorithm): ``(lam, Y or None, parity)``.  ``mode`` (tests): bit 0 never
+        Newton (QL for every block), bit 1 never the twisted vectors (the full
+        eigensolver).  ``stats``: 8 ints the C code accumulates its counts into.
+        Spins where ``A(gamma)`` is not positive definite are solved by
+        :meth:`_solve_chunk` (plain ``eigh``, recorded in ``indefinite``)."""
+        g = np.ascontiguousarray(np.atleast_1d(np.asarray(g, dtype=float)))
+        n = min(int(n), self.J)
+        G, J = g.size, self.J
+        lam = np.empty((G, n))
+        Y = np.empty((G, J, n)) if vectors else None
+        par = np.empty((G, n), dtype=np.intc)
+        flags = np.zeros(G, dtype=np.intc)
+        workers = worker_threads()
+        st = np.zeros((max(workers, 1), 8), dtype=np.intc)
+        ffi, lib, const = self._native_sweep()[-3:]
+        g2 = g * g
+        buf = ffi.from_buffer
+        pg2, plam, ppar, pflags, pst = (buf("double[]", g2), buf("double[]", lam), buf("int[]", par),
+                                        buf("int[]", flags), buf("int[]", st))
+        pY = buf("double[]", Y) if vectors else ffi.NULL
+
+        def run(job):
+            k, lo, hi = job
+            if lib.eigen_pencil_sweep(hi - lo, pg2 + lo, *const, J, n, _SEGMENT, int(bool(fix_signs)), int(mode),
+                                      plam + lo * n, pY + lo * J * n if vectors else ffi.NULL, ppar + lo * n,
+                                      pflags + lo, pst + 8 * k) != 0:
+                raise MemoryError("eigen_pencil_sweep: out of memory")
+
+        jobs = _segment_jobs(G, min(workers, G // _MIN_CHUNK))
+        if len(jobs) == 1:
+            run(jobs[0])
+        else:
+            list(_pool(len(jobs)).map(run, jobs))
+        if stats is not None:
+            stats += st.sum(axis=0)
+        bad = np.flatnonzero(flags)
+        if bad.size:                              # not positive definite (or QL failed): per spin
+            lb, Yb, pb = self._solve_chunk(g[bad], n, fix_signs)
+            lam[bad] = lb
+            par[bad] = pb
+            if vectors:
+                Y[bad] = Yb
+        return lam, Y, par.astype(int)
 
     def _solve_chunk(self, g: np.ndarray, n: int, fix_signs: bool):
         G, n = g.size, min(int(n), self.J)
@@ -330,6 +470,8 @@ class StandardPencil:
         eigenvectors (the eigenvalues of :meth:`solve_many`, bit for bit)."""
         g = np.atleast_1d(np.asarray(gammas, dtype=float))
         n = min(int(n), self.J)
+        if self._native_sweep() is not None and g.size and n > 0:
+            return self._sweep(g, n, vectors=False)[0]
         workers = min(worker_threads(), g.size // _MIN_CHUNK)
 
         def chunk(c):
