@@ -99,7 +99,7 @@ SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
 WINDOW_PER_THREAD, MIN_WINDOW = 4, 16
 #: Time points per task, at most, and the ensemble integrator's lanes on a worker: points of
 #: one model run together, each with its own steps (runtime.transient.ensemble); 4 lanes
-#: of 8 points gave 2.6x the points per second of one at a time at hoc 3 x 4 (make bench)
+#: of 8 points gave 2.7x the points per second of one at a time at hoc 3 x 4 (make bench)
 ENSEMBLE_POINTS, ENSEMBLE_LANES = 8, 4
 #: Finished rows that may wait for an earlier point still running before no further point is submitted.
 BACKLOG = 10_000
