@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import subprocess
+import sys
 from fractions import Fraction
 from pathlib import Path
 
@@ -18,6 +21,8 @@ import pytest
 import scipy.linalg as sla
 
 import runtime  # noqa: F401  (pins BLAS threads)
+
+ROOT = Path(__file__).resolve().parents[1]
 from runtime.model.coefficients import tip_shape
 from runtime.model.configuration import Configuration
 from runtime.model.linear import dimensionless_model, linear_model
@@ -393,3 +398,27 @@ def test_sweep_shapes_are_the_per_spin_shapes():
         np.testing.assert_allclose(S[i].T @ M @ S[i], np.eye(6), atol=1e-9)
     one = p.theta(p.solve(2.0, 3).Y[:, 1])
     assert one.shape == (20,)
+
+
+FORKED = '''
+import os
+import runtime
+from runtime.vibration.modal import modal
+scene = runtime.load_scene(example="fig6_veering")        # 161 spins: split over the threads
+modal(scene)                                             # this process now has a pool of solver threads
+pid = os.fork()
+if pid == 0:                                             # a study's worker is such a fork
+    modal(scene)
+    os._exit(0)
+os._exit(os.waitstatus_to_exitcode(os.waitpid(pid, 0)[1]))
+'''
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="needs fork")
+def test_a_forked_process_solves_with_threads_of_its_own():
+    """A process forked after the parent used the threaded solver (the cost and paper
+    workers are forks) inherits the executor but not its threads: it must make its own
+    instead of waiting forever for threads that do not exist."""
+    env = dict(os.environ, ROTPLATE_WORKERS="2", PYTHONPATH=str(ROOT))
+    p = subprocess.run([sys.executable, "-c", FORKED], env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, p.stderr[-2000:]

@@ -64,6 +64,8 @@ The sweep over spins, mode tracking and veering live in :mod:`runtime.vibration.
 """
 from __future__ import annotations
 
+import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from fractions import Fraction
@@ -218,7 +220,8 @@ def _as_fraction(x) -> Fraction:
     return x if isinstance(x, Fraction) else Fraction(float(x))
 
 
-_POOLS: dict[int, ThreadPoolExecutor] = {}
+_POOLS: dict[tuple[int, int], ThreadPoolExecutor] = {}
+_POOLS_LOCK = threading.Lock()
 _MIN_CHUNK = 64        # spins per thread below which splitting costs more than it saves
 #: spins the native sweep solves as one continuation (the first from scratch): a
 #: result depends only on the spins of its segment, so threads split at multiples
@@ -235,9 +238,14 @@ def _segment_jobs(G: int, workers: int) -> list[tuple[int, int, int]]:
 
 
 def _pool(workers: int) -> ThreadPoolExecutor:
-    if workers not in _POOLS:
-        _POOLS[workers] = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="rotplate-modal")
-    return _POOLS[workers]
+    """The process's pool of ``workers`` solver threads.  Keyed by process id: a process
+    forked from one that had a pool (a study's worker) inherits the executor but not its
+    threads, and work submitted to it would wait forever."""
+    key = (os.getpid(), workers)
+    with _POOLS_LOCK:
+        if key not in _POOLS:
+            _POOLS[key] = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="rotplate-modal")
+        return _POOLS[key]
 
 
 @dataclass(frozen=True)
