@@ -454,7 +454,7 @@ def _own_entry(name: str, figures) -> bool:
 
 
 def _own_temporary(name: str, figures) -> bool:
-    """A temporary file of an atomic write of one of the sweep's files (``.points.csv.XXXX.csv``)."""
+    """A temporary file of an atomic write of one of the sweep's files (``.points.csv.<random suffix>.csv``)."""
     return name.startswith(".") and any(name.startswith(f".{own}.") for own in (*OWN_FILES, *figures))
 
 
