@@ -440,7 +440,9 @@ def kernel_model(Nx, Ny, order, motion, pset):
 KERNEL_CASES = [(b, o, mo, ps) for b in BASES for o in ORDERS for mo in MOTIONS for ps in PARAMSETS]
 # the paper's production basis (docs/physics.md section 4), derivation ~25 s for hoc;
 # free hub only (the prescribed rows are the free q rows at every smaller basis above)
-SLOW_CASES = [pytest.param((3, 4), o, "free", "paper", marks=pytest.mark.slow) for o in ORDERS]
+# one worker takes every 3x4 case, so that each 3x4 reference is derived once (per-process cache)
+SLOW_MARKS = (pytest.mark.slow, pytest.mark.xdist_group("kernels_vs_reference_3x4"))
+SLOW_CASES = [pytest.param((3, 4), o, "free", "paper", marks=SLOW_MARKS) for o in ORDERS]
 kernel_params = pytest.mark.parametrize("basis,order,motion,pset", KERNEL_CASES + SLOW_CASES,
                                         ids=lambda v: _case_id(v))
 
@@ -491,7 +493,7 @@ def test_kernel_hub_momentum(basis, order, motion, pset):
 
 @pytest.mark.parametrize("basis,order,pset",
                          [(b, o, ps) for b in BASES for o in ORDERS for ps in PARAMSETS]
-                         + [pytest.param((3, 4), o, "paper", marks=pytest.mark.slow) for o in ORDERS],
+                         + [pytest.param((3, 4), o, "paper", marks=SLOW_MARKS) for o in ORDERS],
                          ids=lambda v: _case_id(v))
 def test_kernel_hub_torque(basis, order, pset):
     k, r = _pair(basis, order, "prescribed", pset)

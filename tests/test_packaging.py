@@ -47,8 +47,10 @@ def installed(tmp_path_factory):
     assert len(wheels) == 1
     venv = tmp / "venv"
     subprocess.run([PY, "-m", "venv", str(venv)], check=True)
-    pip = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", str(wheels[0])],
-                         capture_output=True, text=True, env=_clean_env(), cwd=tmp)
+    # --no-compile: byte-compiling every dependency (numpy, SciPy, matplotlib, Dask, ...) is
+    # 30 s of CPU; the commands below compile the modules they import, on first import
+    pip = subprocess.run([str(venv / "bin" / "python"), "-m", "pip", "install", "--quiet", "--no-compile",
+                          str(wheels[0])], capture_output=True, text=True, env=_clean_env(), cwd=tmp)
     assert pip.returncode == 0, pip.stderr[-2000:]
     return {"venv": venv, "wheel": wheels[0], "tmp": tmp}
 
@@ -66,6 +68,7 @@ def _in_venv(installed, *args, cwd, session_cache: bool = False):
         env = _clean_env(**settings)
     else:
         env = _clean_env(ROTPLATE_CACHE=installed["tmp"] / "kernels")
+    env.pop("PYTHONDONTWRITEBYTECODE", None)     # a user's shell keeps the bytecode it compiles
     return subprocess.run([str(installed["venv"] / "bin" / args[0]), *args[1:]], cwd=cwd, env=env,
                           capture_output=True, text=True, timeout=600)
 
