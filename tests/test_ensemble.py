@@ -85,3 +85,30 @@ def test_what_runs_alone(base):
     assert [v for v in groups.values()] == [[0]]
     (res,) = simulate_many([dopri], lanes=4)
     assert res.status == "ok" and "alone" in res.diagnostics["ensemble"]
+
+
+def test_lane_counts_and_pauses_do_not_change_a_run(points):
+    # K = 1 (one lane per kernel call), K = 8 (two blocks of the SIMD width, their mass
+    # matrices factored side by side; two lanes idle) and a pause after about every step
+    # attempt: each point is still its single run, bit for bit and count for count
+    scenes, singles = points
+    for kw in ({"lanes": 1}, {"lanes": 8}, {"lanes": 4, "pause": 1}):
+        for res, one in zip(simulate_many(scenes, **kw), singles):
+            assert res.status == one.status == "ok", kw
+            assert (res.nstep, res.nfev) == (one.nstep, one.nfev), kw
+            for name in ("q", "qd", "Omega", "theta"):
+                assert np.array_equal(getattr(res, name), getattr(one, name)), (kw, name)
+
+
+def test_no_lane_waits_for_its_neighbours(points):
+    # every iteration evaluates each lane that has a point, and a lane takes the next point
+    # as soon as its own is done: the iterations are exactly the evaluations of the busiest
+    # lane (a lane evaluating only when its neighbours do, e.g. the dense output stages of
+    # one lane's step, or f(t_new, y_new) after another lane's rejected step, would need more)
+    scenes, _ = points
+    many = simulate_many(scenes, lanes=4)
+    per_lane: dict = {}
+    for res in many:
+        d = res.diagnostics["ensemble"]
+        per_lane[d["lane"]] = per_lane.get(d["lane"], 0) + res.nfev
+    assert many[0].diagnostics["ensemble"]["batches"] == max(per_lane.values())

@@ -10,7 +10,11 @@ runtime C; cached like the kernel variants (:mod:`runtime.native.build`).
 :class:`Ensemble` binds it to a :class:`runtime.native.kernels.Model` (the same
 configuration, modes and effect set: the lanes share the model's parameters and
 quadrature tables) and runs a queue of points, each with its own initial state
-and drive law, K at a time, a finished lane taking the next point.
+and drive law, K at a time, a finished lane taking the next point.  The lanes
+go through their steps independently (one may reject while its neighbour
+evaluates its dense output) and meet only in the kernel calls: W lanes per
+call (W = the SIMD width, :func:`simd_width`), every one an evaluation its
+point's one-point run makes.
 
 Covered: the free hub (torque-driven or free rotation) of the polynomial
 structures (orders zero, foac, hoc and custom effect sets), DOP853.  The
@@ -156,14 +160,38 @@ class Ensemble:
     def run(self, y0: np.ndarray, drives: list, t_out: np.ndarray, *, rtol: float, atol: float,
             max_step: float = 0.0, min_step_rel: float = 1e-14, max_steps: int = 100000,
             max_tip: float = 0.0, pause: int = 2000, stop=None) -> dict:
-        """Integrate the points ``y0`` ((P, 2J + 2): ``[theta, q, Omega, qd]``) under their
-        drive laws (``motion`` structs of this module, e.g. ``Drive(m, ensemble.module).struct``)
-        through the shared output times; checks ``stop`` (truthy: stop) every ``pause``
-        step attempts of the batch.  Returns the per-point arrays: ``Y`` (P, n_out, 2J + 4)
-        (the last two columns the work and dissipation quadratures), ``rows``, ``status``
-        (``enum ode_status``), ``code``, ``fail_pivot``, ``nfev``, ``nstep``, ``naccept``,
-        ``nreject``, ``t``, ``h``, ``y_last``, ``lane``; and ``batches`` (kernel calls),
-        ``lane_evals``, ``complete`` (False when stopped)."""
+        """Integrate the points through the shared output times, K at a time.
+
+        Parameters
+        ----------
+        y0 : ndarray
+            Initial states, (P, 2J + 2): ``[theta, q, Omega, qd]`` per point.
+        drives : list
+            P hub torque laws, ``motion`` structs of this module
+            (e.g. ``Drive(m, ensemble.module).struct``).
+        t_out : ndarray
+            Output times, non-decreasing; ``t_out[0]`` is the start.
+        rtol, atol, max_step, min_step_rel : float
+            DOP853's tolerances and step limits, shared by the points (``ode_options``).
+        max_steps : int
+            Step attempts per point.
+        max_tip : float
+            Bound on the tip deflection [m] (the divergence check); <= 0: none.
+        pause : int
+            About this many step attempts per lane between two looks at ``stop``.
+        stop : object, optional
+            Truthy: stop at the next look (the unfinished points keep their rows so far).
+
+        Returns
+        -------
+        dict
+            Per point: ``Y`` (P, n_out, 2J + 4; the last two columns the work and
+            dissipation quadratures), ``rows``, ``status`` (``enum ode_status``), ``code``,
+            ``fail_pivot``, ``nfev``, ``nstep``, ``naccept``, ``nreject``, ``t``, ``h``,
+            ``y_last``, ``lane``; and ``batches`` (iterations, each an evaluation of every
+            lane), ``lane_evals`` (the evaluations that counted for a point), ``complete``
+            (False when stopped).
+        """
         ffi, lib = self.ffi, self.lib
         J = self.model.J
         y0 = np.ascontiguousarray(y0, dtype=float)

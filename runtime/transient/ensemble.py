@@ -83,7 +83,7 @@ def simulate_many(scenes, lanes: int = 8, *, stop: StopFlag | None = None, comma
     command : str or sequence of str, optional
         The command line recorded in the provenance: one for every scene, or one per scene.
     pause : int
-        Batch step attempts between two looks at the stop flag.
+        About this many step attempts per lane between two looks at the stop flag.
 
     Returns
     -------

@@ -1,13 +1,23 @@
 /* ensemble.c - see ensemble.h.
  *
- * The step of each lane is ode.c's ode_integrate (DOP853) statement for
- * statement; the lanes go through the stages together (every lane attempts
- * one step per iteration), and a stage's evaluations are one kernel call for
- * all lanes.  Counts follow what the one-point run evaluates: a lane whose
- * step already failed, or that rejects the step, or needs no dense output,
- * is evaluated with the others (SIMD) but those evaluations are not counted.
+ * Each lane runs ode.c's ode_integrate (DOP853, with work.c's quadratures) as
+ * a state machine that stops at every evaluation of the right-hand side: the
+ * lane states what it wants evaluated (an input vector, a time, where the
+ * derivative goes) and waits.  One iteration evaluates the pending request of
+ * every lane, W lanes per kernel call, then moves each lane on to its next
+ * request.  The lanes need not be at the same stage: a lane that rejects its
+ * step starts the next attempt while its neighbours evaluate their f(t_new,
+ * y_new) or the three extra stages of the dense output, so every lane of a
+ * kernel call does an evaluation its one-point run makes (only the idle lanes
+ * of the queue's tail do not).  Between evaluations a lane executes the
+ * one-point code on its own contiguous vectors: ode.c's dense_eval, err_scale
+ * and all_finite themselves; the stage sums (rk_combine), the error estimate
+ * (error_dop853) and dense_prepare's coefficients with the same products
+ * summed in the same order, four components at a time; the starting step and
+ * the step size controller statement for statement.
  */
 #define _POSIX_C_SOURCE 200112L
+#include <time.h>
 #include <float.h>
 #include <math.h>
 #include <stdlib.h>
@@ -15,7 +25,7 @@
 
 #include "ensemble.h"
 
-/* ode.c's DOP853 tables and constants, the same digits: included with its two
+/* ode.c's DOP853 tables, constants and step helpers, the same code: included with its two
  * public functions renamed (the module links ode.c's own copy). */
 #define ode_integrate ensemble_unused_ode_integrate
 #define ode_status_text ensemble_unused_ode_status_text
@@ -36,322 +46,588 @@
 #if K % W != 0
 #error "ENSEMBLE_BATCH must be a multiple of ENSEMBLE_LANES"
 #endif
-#define AT(a, i) ((a) + (size_t)(i) * K)          /* row i of a [..][K] array */
+#define NB (K / W)                                 /* blocks */
+
+/* W doubles, one per lane of a block (as contract_lanes.h's lane_t).  Their operations are
+ * element-wise and IEEE (square root and division correctly rounded), so each lane's
+ * result is the scalar one.  pivot_root(a, ok): sqrt(a) where a is positive and finite
+ * (ok[l] = 1), else sqrt(1) (ok[l] = 0), as linalg.c's cholesky_factor tests a pivot. */
+#if W == 1
+typedef double vd;
+static inline vd pivot_root(vd a, int *ok)
+{
+    ok[0] = a > 0.0 && a <= DBL_MAX;
+    return sqrt(ok[0] ? a : 1.0);
+}
+#else
+typedef double vd __attribute__((vector_size(8 * W), aligned(8)));
+typedef long long vdm __attribute__((vector_size(8 * W), aligned(8)));
+static inline vd pivot_root(vd a, int *ok)
+{
+    const vdm m = (a > 0.0) & (a <= DBL_MAX);
+    const vd one = (vd){0} + 1.0;
+    vd x = (vd)(((vdm)a & m) | ((vdm)one & ~m));
+    for (int l = 0; l < W; ++l) ok[l] = m[l] != 0;
+    for (int l = 0; l < W; ++l) x[l] = sqrt(x[l]);      /* one vsqrtpd with -O3 -fno-math-errno */
+    return x;
+}
+#endif
 
 enum { FAIL_NONE, FAIL_ERROR, FAIL_RHS, FAIL_NONFINITE };
-enum { LANE_IDLE = 0, LANE_INIT = 1, LANE_RUN = 2 };
+
+/* What a lane waits for.  STEP: stage `stage` of the step (1..11 the stages, 12 f(t_new,
+ * y_new), 13..15 the dense output's extra stages). */
+enum { LANE_IDLE, LANE_F0, LANE_EULER, LANE_STEP };
+
+typedef struct {
+    int phase, stage, point;
+    /* the pending evaluation: out = f(ts, in) */
+    double ts;
+    const double *in;
+    double *out;
+    /* ode_integrate's locals */
+    double *y, *ynew, *ytmp;       /* n2 each */
+    double *k[MAX_STAGES];         /* stages, n2 each */
+    double *rc[MAX_DENSE];         /* rc[1..7]: the interpolant's coefficients */
+    double t, h, h_want, t_new, facold, err;
+    int reject, last, fail, rcode;
+    long steps;
+    /* initial_step's */
+    double hinit, d1;
+    int attempt;
+    motion drive;
+} lane;
 
 typedef struct {
     int n, n2, ne;                 /* system state, with V and D, error components */
-    double *y, *ynew, *ytmp;       /* [n2][K] */
-    double *k[MAX_STAGES];         /* [n2][K] each */
-    double *rc[MAX_DENSE];         /* rc[1..7]: [n2][K] */
-    double *M, *Q, *work, *pk;     /* kernel: [(J+1)^2][W], [J+1][K], scratch, packed block */
-    double *F;                     /* [n2][K] scratch for init */
-    motion drive[K];
-    int phase[K], point[K], alive[K], r[K], rcode[K], fail[K], reject[K], last[K], want[K];
-    int bad[K], pivot[K];
-    long steps[K];
-    double t[K], h[K], h_want[K], t_new[K], facold[K], err[K], ts[K], tau[K], hinit[K];
-    double d1[K];
+    lane ln[K];
+    double *zero, *sink;           /* an idle lane's input (zeros) and output */
+    double *M[NB], *pk[NB];        /* per block: the kernel's M [(J+1)^2][W], packed q, qd, Omega, tau, Q */
+    double *work;                  /* the kernel's scratch */
+    double *buf;                   /* the one allocation */
     int next;                      /* next point of the queue */
+    long attempts;                 /* step attempts begun, all lanes */
 } lanes_state;
 
 int ensemble_lanes(void) { return K; }
 
-static int finite_lane(const double *a, int n, int l)
+/* M x = Q per lane for nb blocks of W lanes at once (A[q], b[q]: block q; M overwritten):
+ * linalg.c's cholesky_solve with the lanes innermost; bad[q * W + l] = 0 or 1 + the first
+ * failing pivot row of that lane (whose result is then void).  Every element takes its
+ * products in linalg.c's order and roundings, so the bits are those of cholesky_solve; only
+ * the order of independent work differs, to keep more of it in flight: the nb blocks side
+ * by side, column k of L made four rows at a time, and the forward substitution by columns
+ * (after z_j, b_i -= L_ij z_j for every i > j).  Inlined with nb a constant (1 or 2). */
+static inline __attribute__((always_inline))
+void cholesky_blocks(int n, int nb, double *const *A, double *const *b, int *bad)
 {
-    for (int i = 0; i < n; ++i)
-        if (!isfinite(a[(size_t)i * K + l])) return 0;
-    return 1;
-}
-
-/* ok[l] = every a[i][l] finite (0 * x is NaN exactly for x infinite or NaN), lanes innermost */
-static void finite_lanes(const double *a, int n, int *ok)
-{
-    double acc[K];
-    for (int l = 0; l < K; ++l) acc[l] = 0.0;
-    for (int i = 0; i < n; ++i)
-        for (int l = 0; l < K; ++l) acc[l] += 0.0 * a[(size_t)i * K + l];
-    for (int l = 0; l < K; ++l) ok[l] = acc[l] == acc[l];
-}
-
-/* M x = Q per lane (M overwritten), linalg.c's cholesky_solve with the lanes innermost;
- * bad[l] = 0 or 1 + the first failing pivot row of lane l (that lane's result is void). */
-static void cholesky_lanes(int n, double *A, double *b, int *bad)
-{
-#undef K
-#define K W
-    double inv[K], d[K];
-    for (int l = 0; l < K; ++l) bad[l] = 0;
+#define A_(q, i, j) (*(vd *)(A[q] + ((size_t)(i) * n + (j)) * W))
+#define B_(q, i) (*(vd *)(b[q] + (size_t)(i) * W))
+    vd inv[nb][n];
+    for (int l = 0; l < nb * W; ++l) bad[l] = 0;
     for (int k = 0; k < n; ++k) {
-        double *ak = A + (size_t)k * n * K;
-        for (int l = 0; l < K; ++l) d[l] = ak[(size_t)k * K + l];
-        for (int j = 0; j < k; ++j)
-            for (int l = 0; l < K; ++l) d[l] -= ak[(size_t)j * K + l] * ak[(size_t)j * K + l];
-        for (int l = 0; l < K; ++l) {
-            const int no = !(d[l] > 0.0) || !isfinite(d[l]);
-            if (no && !bad[l]) bad[l] = k + 1;
-            if (no) d[l] = 1.0;
+        vd ivk[nb];
+        for (int q = 0; q < nb; ++q) {
+            vd dk = A_(q, k, k);
+            for (int j = 0; j < k; ++j) dk -= A_(q, k, j) * A_(q, k, j);
+            int ok[W];
+            const vd d = pivot_root(dk, ok);
+            A_(q, k, k) = d;
+            ivk[q] = inv[q][k] = 1.0 / d;
+            for (int l = 0; l < W; ++l)
+                if (!ok[l] && !bad[q * W + l]) bad[q * W + l] = k + 1;
         }
-        for (int l = 0; l < K; ++l) {
-            d[l] = sqrt(d[l]);
-            ak[(size_t)k * K + l] = d[l];
-            inv[l] = 1.0 / d[l];
-        }
-        for (int i = k + 1; i < n; ++i) {
-            double *ai = A + (size_t)i * n * K;
-            double s[K];
-            for (int l = 0; l < K; ++l) s[l] = ai[(size_t)k * K + l];
+        int i = k + 1;
+        for (; i + 4 <= n; i += 4) {
+            vd s[nb][4];
+            for (int q = 0; q < nb; ++q)
+                for (int r = 0; r < 4; ++r) s[q][r] = A_(q, i + r, k);
             for (int j = 0; j < k; ++j)
-                for (int l = 0; l < K; ++l) s[l] -= ai[(size_t)j * K + l] * ak[(size_t)j * K + l];
-            for (int l = 0; l < K; ++l) ai[(size_t)k * K + l] = s[l] * inv[l];
+                for (int q = 0; q < nb; ++q) {
+                    const vd akj = A_(q, k, j);
+                    for (int r = 0; r < 4; ++r) s[q][r] -= A_(q, i + r, j) * akj;
+                }
+            for (int q = 0; q < nb; ++q)
+                for (int r = 0; r < 4; ++r) A_(q, i + r, k) = s[q][r] * ivk[q];
         }
+        for (; i < n; ++i)
+            for (int q = 0; q < nb; ++q) {
+                vd s0 = A_(q, i, k);
+                for (int j = 0; j < k; ++j) s0 -= A_(q, i, j) * A_(q, k, j);
+                A_(q, i, k) = s0 * ivk[q];
+            }
     }
-    double invd[n][K];
-    for (int i = 0; i < n; ++i)
-        for (int l = 0; l < K; ++l) invd[i][l] = 1.0 / A[((size_t)i * n + i) * K + l];
-    for (int i = 0; i < n; ++i) {                     /* L z = b */
-        const double *ai = A + (size_t)i * n * K;
-        double s[K];
-        for (int l = 0; l < K; ++l) s[l] = b[(size_t)i * K + l];
-        for (int j = 0; j < i; ++j)
-            for (int l = 0; l < K; ++l) s[l] -= ai[(size_t)j * K + l] * b[(size_t)j * K + l];
-        for (int l = 0; l < K; ++l) b[(size_t)i * K + l] = s[l] * invd[i][l];
-    }
-    for (int i = n - 1; i >= 0; --i) {                /* L^T x = z */
-        const double *ai = A + (size_t)i * n * K;
-        double x[K];
-        for (int l = 0; l < K; ++l) {
-            x[l] = b[(size_t)i * K + l] * invd[i][l];
-            b[(size_t)i * K + l] = x[l];
+    for (int j = 0; j < n; ++j)                       /* L z = b */
+        for (int q = 0; q < nb; ++q) {
+            const vd zj = B_(q, j) *= inv[q][j];
+            for (int i = j + 1; i < n; ++i) B_(q, i) -= A_(q, i, j) * zj;
         }
-        for (int j = 0; j < i; ++j)
-            for (int l = 0; l < K; ++l) b[(size_t)j * K + l] -= ai[(size_t)j * K + l] * x[l];
-    }
-#undef K
-#define K ENSEMBLE_BATCH
+    for (int i = n - 1; i >= 0; --i)                  /* L^T x = z */
+        for (int q = 0; q < nb; ++q) {
+            const vd xi = B_(q, i) *= inv[q][i];
+            for (int j = 0; j < i; ++j) B_(q, j) -= A_(q, i, j) * xi;
+        }
+#undef A_
+#undef B_
 }
 
-/* F = f(ts, Y) for all lanes (work_rhs of every lane); per lane in `use`: counts the
- * evaluation and sets r (EV_OK / EV_RHS / EV_NONFINITE) and rcode. */
-static void rhs_lanes(ensemble_ctx *e, lanes_state *s, const double *Y, double *F, const int *use)
+/* Every lane's pending request out = f(ts, in) (work_rhs: system_rhs, then V' = tau Omega
+ * and D' = qd^T C qd), W lanes per kernel call; r[l] = EV_OK / EV_RHS / EV_NONFINITE and,
+ * for EV_RHS, bad[l] = 1 + the failed pivot row.  The copied components of out (Omega, qd)
+ * are those of the input, which the lane made sure is finite before asking (as ode.c
+ * checks a stage's input), so the finiteness test of out runs over Q, V' and D'. */
+static void evaluate(ensemble_ctx *e, lanes_state *s, int *r, int *bad)
 {
     const int J = e->J, n = s->n;
-    double v, dv, iv;
-    for (int l = 0; l < K; ++l) {
-        motion_eval(&s->drive[l], s->ts[l], &v, &dv, &iv);
-        s->tau[l] = v;
-    }
-    for (int b = 0; b < K / W; ++b) {                 /* one kernel call per block of W lanes */
-        const int o = b * W;
-        double *qb = s->pk, *qdb = qb + (size_t)J * W, *Omb = qdb + (size_t)J * W, *taub = Omb + W;
-        double *Qb = taub + W;
-        int badb[W];
-        for (int i = 0; i < J; ++i)
-            for (int w = 0; w < W; ++w) {
-                qb[(size_t)i * W + w] = Y[(size_t)(1 + i) * K + o + w];
-                qdb[(size_t)i * W + w] = Y[(size_t)(J + 2 + i) * K + o + w];
+    double *qb[NB], *qdb[NB], *Omb[NB], *taub[NB], *Qb[NB];
+    for (int c = 0; c < NB; ++c) {                    /* one kernel call per block of W lanes */
+        qb[c] = s->pk[c];
+        qdb[c] = qb[c] + (size_t)J * W;
+        Omb[c] = qdb[c] + (size_t)J * W;
+        taub[c] = Omb[c] + W;
+        Qb[c] = taub[c] + W;
+        for (int w = 0; w < W; ++w) {
+            const lane *L = &s->ln[c * W + w];
+            const double *Y = L->in;
+            double v, dv, iv;
+            for (int i = 0; i < J; ++i) {
+                qb[c][(size_t)i * W + w] = Y[1 + i];
+                qdb[c][(size_t)i * W + w] = Y[J + 2 + i];
             }
-        for (int w = 0; w < W; ++w) { Omb[w] = Y[(size_t)(J + 1) * K + o + w]; taub[w] = s->tau[o + w]; }
-        e->mass_forces(e->model, s->work, qb, qdb, Omb, taub, s->M, Qb);
-        cholesky_lanes(J + 1, s->M, Qb, badb);
+            Omb[c][w] = Y[J + 1];
+            motion_eval(&L->drive, L->ts, &v, &dv, &iv);
+            taub[c][w] = v;
+        }
+        e->mass_forces(e->model, s->work, qb[c], qdb[c], Omb[c], taub[c], s->M[c], Qb[c]);
+    }
+    int c = 0;
+    for (; c + 2 <= NB; c += 2) cholesky_blocks(J + 1, 2, s->M + c, Qb + c, bad + c * W);
+    if (c < NB) cholesky_blocks(J + 1, 1, s->M + c, Qb + c, bad + c * W);
+    for (c = 0; c < NB; ++c) {
+        double fv[W], fd[W], acc[W];
+        for (int w = 0; w < W; ++w) fv[w] = taub[c][w] * Omb[c][w];    /* V' = tau Omega */
+        if (e->damping) {                                              /* D' = qd^T C qd */
+            const double *qd = qdb[c];
+            for (int w = 0; w < W; ++w) fd[w] = 0.0;
+            for (int i = 0; i < J; ++i) {
+                double ci[W];
+                for (int w = 0; w < W; ++w) ci[w] = 0.0;
+                for (int j = 0; j < J; ++j)
+                    for (int w = 0; w < W; ++w) ci[w] += e->damping[(size_t)i * J + j] * qd[(size_t)j * W + w];
+                for (int w = 0; w < W; ++w) fd[w] += qd[(size_t)i * W + w] * ci[w];
+            }
+        } else {
+            for (int w = 0; w < W; ++w) fd[w] = 0.0;
+        }
+        for (int w = 0; w < W; ++w) acc[w] = 0.0 * fv[w] + 0.0 * fd[w];  /* NaN iff some term is not finite */
         for (int i = 0; i <= J; ++i)
-            for (int w = 0; w < W; ++w) s->Q[(size_t)i * K + o + w] = Qb[(size_t)i * W + w];
-        for (int w = 0; w < W; ++w) s->bad[o + w] = badb[w];
+            for (int w = 0; w < W; ++w) acc[w] += 0.0 * Qb[c][(size_t)i * W + w];
+        for (int w = 0; w < W; ++w) {
+            const int l = c * W + w;
+            const lane *L = &s->ln[l];
+            double *F = L->out;
+            memcpy(F, L->in + J + 1, sizeof(double) * (size_t)(J + 1));  /* theta' = Omega, q' = qd */
+            for (int i = 0; i <= J; ++i) F[J + 1 + i] = Qb[c][(size_t)i * W + w];
+            F[n] = fv[w];
+            F[n + 1] = fd[w];
+            r[l] = bad[l] ? EV_RHS : acc[w] == acc[w] ? EV_OK : EV_NONFINITE;
+        }
     }
     e->batches++;
-    memcpy(F, AT(Y, J + 1), sizeof(double) * (size_t)(J + 1) * K);     /* theta' = Omega, q' = qd */
-    memcpy(AT(F, J + 1), s->Q, sizeof(double) * (size_t)(J + 1) * K);
-    double *fv = AT(F, n), *fd = AT(F, n + 1);
-    const double *Om = AT(Y, J + 1);
-    for (int l = 0; l < K; ++l) fv[l] = s->tau[l] * Om[l];              /* V' = tau Omega */
-    if (e->damping) {                                                  /* D' = qd^T C qd */
-        const double *qd = AT(Y, J + 2);
-        double acc[K];
-        for (int l = 0; l < K; ++l) acc[l] = 0.0;
-        for (int i = 0; i < J; ++i) {
-            double ci[K];
-            for (int l = 0; l < K; ++l) ci[l] = 0.0;
-            for (int j = 0; j < J; ++j)
-                for (int l = 0; l < K; ++l) ci[l] += e->damping[(size_t)i * J + j] * qd[(size_t)j * K + l];
-            for (int l = 0; l < K; ++l) acc[l] += qd[(size_t)i * K + l] * ci[l];
-        }
-        for (int l = 0; l < K; ++l) fd[l] = acc[l];
-    } else {
-        for (int l = 0; l < K; ++l) fd[l] = 0.0;
-    }
-    int fin[K];
-    finite_lanes(F, s->n2, fin);
-    for (int l = 0; l < K; ++l) {
-        if (!use[l]) continue;
-        const int p = s->point[l];
-        e->nfev[p]++;
-        e->lane_evals++;
-        if (s->bad[l]) {
-            e->fail_pivot[p] = s->bad[l] - 1;
-            s->r[l] = EV_RHS;
-            s->rcode[l] = SYSTEM_MASS_NOT_PD;
-        } else {
-            s->r[l] = fin[l] ? EV_OK : EV_NONFINITE;
-        }
-    }
 }
 
-/* out = y + h sum_{j<st} a[j] k[j] for every lane (rk_combine per lane). */
-static void combine_lanes(lanes_state *s, const double *y, const double *h, const double *a, int st, double *out)
+/* out = y + h sum_{j<st} a[j] k[j], ode.c's rk_combine (per element the same products, summed
+ * in the same order, so the same bits) with the components four at a time and the zero
+ * coefficients dropped once; returns all_finite(n, out). */
+static int combine(int n, const double *y, double h, const double *a, int st, double *const *k, double *out)
 {
-    const int n2 = s->n2;
-    memcpy(out, y, sizeof(double) * (size_t)n2 * K);
-    for (int j = 0; j < st; ++j) {
-        if (a[j] == 0.0) continue;
-        double ha[K];
-        for (int l = 0; l < K; ++l) ha[l] = h[l] * a[j];
-        const double *kj = s->k[j];
-        for (int i = 0; i < n2; ++i)
-            for (int l = 0; l < K; ++l) out[(size_t)i * K + l] += ha[l] * kj[(size_t)i * K + l];
+    typedef double v4 __attribute__((vector_size(32), aligned(8)));
+    double ha[MAX_STAGES];
+    const double *kj[MAX_STAGES];
+    int m = 0;
+    for (int j = 0; j < st; j++)
+        if (a[j] != 0.0) {
+            ha[m] = h * a[j];
+            kj[m++] = k[j];
+        }
+    v4 nan4 = {0.0, 0.0, 0.0, 0.0};                   /* 0 * x is NaN exactly for x not finite */
+    int i = 0;
+    for (; i + 4 <= n; i += 4) {
+        v4 acc = *(const v4 *)(y + i);
+        for (int t = 0; t < m; t++) acc += ha[t] * *(const v4 *)(kj[t] + i);
+        *(v4 *)(out + i) = acc;
+        nan4 += 0.0 * acc;
     }
+    double nan1 = nan4[0] + nan4[1] + nan4[2] + nan4[3];
+    for (; i < n; i++) {
+        double acc = y[i];
+        for (int t = 0; t < m; t++) acc += ha[t] * kj[t][i];
+        out[i] = acc;
+        nan1 += 0.0 * acc;
+    }
+    return nan1 == nan1;
 }
 
+/* ode.c's error_dop853, the same sums: the stage combinations e5 and e3 of every
+ * component four components at a time, then the scaled sums of squares in component order. */
+static double error_estimate(int n, double h, const double *y, const double *ynew, double *const *k,
+                             double rtol, double atol)
+{
+    typedef double v4 __attribute__((vector_size(32), aligned(8)));
+    const double *b = dp8_a[12];
+    double e5a[n], e3a[n];
+    int i = 0;
+    for (; i + 4 <= n; i += 4) {
+        v4 e5 = {0.0, 0.0, 0.0, 0.0}, bk = {0.0, 0.0, 0.0, 0.0};
+        for (int j = 0; j < 12; j++) {
+            const v4 kj = *(const v4 *)(k[j] + i);
+            e5 += dp8_e5[j] * kj;
+            bk += b[j] * kj;
+        }
+        const v4 e3 = bk - dp8_bhh[0] * *(const v4 *)(k[0] + i) - dp8_bhh[1] * *(const v4 *)(k[8] + i)
+                      - dp8_bhh[2] * *(const v4 *)(k[11] + i);
+        *(v4 *)(e5a + i) = e5;
+        *(v4 *)(e3a + i) = e3;
+    }
+    for (; i < n; i++) {
+        double e5 = 0.0, bk = 0.0;
+        for (int j = 0; j < 12; j++) {
+            e5 += dp8_e5[j] * k[j][i];
+            bk += b[j] * k[j][i];
+        }
+        e5a[i] = e5;
+        e3a[i] = bk - dp8_bhh[0] * k[0][i] - dp8_bhh[1] * k[8][i] - dp8_bhh[2] * k[11][i];
+    }
+    double sum5 = 0.0, sum3 = 0.0;
+    for (i = 0; i < n; i++) {
+        const double sk = err_scale(atol, rtol, y[i], ynew[i]);
+        const double e5 = e5a[i] / sk, e3 = e3a[i] / sk;
+        sum5 += e5 * e5;
+        sum3 += e3 * e3;
+    }
+    double deno = sum5 + 0.01 * sum3;
+    if (deno <= 0.0)
+        deno = 1.0;
+    return fabs(h) * sum5 * sqrt(1.0 / (n * deno));
+}
+
+static void request(lane *L, int phase, double ts, const double *in, double *out)
+{
+    L->phase = phase;
+    L->ts = ts;
+    L->in = in;
+    L->out = out;
+}
+
+/* The point of lane l ends: its status and last state. */
 static void finish(ensemble_ctx *e, lanes_state *s, int l, int status, int code)
 {
-    const int p = s->point[l];
+    lane *L = &s->ln[l];
+    const int p = L->point;
     e->status[p] = status;
     e->code[p] = code;
-    e->t_reached[p] = s->t[l];
-    e->h_last[p] = s->h[l];
-    for (int i = 0; i < s->n2; ++i) {
-        e->y_last[(size_t)p * s->n2 + i] = s->y[(size_t)i * K + l];
-        s->y[(size_t)i * K + l] = 0.0;       /* an idle lane rests at a harmless state */
-    }
-    memset(&s->drive[l], 0, sizeof s->drive[l]);
-    s->phase[l] = LANE_IDLE;
+    e->t_reached[p] = L->t;
+    e->h_last[p] = L->h;
+    memcpy(e->y_last + (size_t)p * s->n2, L->y, sizeof(double) * (size_t)s->n2);
+    L->phase = LANE_IDLE;
 }
 
-/* Put point p into lane l: its state, its drive, the rows at t0. 1: needs the start. */
+/* Put point p into lane l (ode_integrate's set-up): its state, its drive, the rows at t0.
+ * 1: the run needs f(t0, y0); 0: the point is already done. */
 static int load(ensemble_ctx *e, lanes_state *s, int l, int p)
 {
+    lane *L = &s->ln[l];
     const int n = s->n, n2 = s->n2;
-    s->point[l] = p;
-    s->drive[l] = e->drives[p];
+    L->point = p;
+    L->drive = e->drives[p];
     e->lane_of[p] = l;
     e->rows[p] = 0; e->nfev[p] = e->nstep[p] = e->naccept[p] = e->nreject[p] = 0;
     e->status[p] = ODE_OK; e->code[p] = 0; e->fail_pivot[p] = -1;
-    for (int i = 0; i < n; ++i) s->y[(size_t)i * K + l] = e->y0[(size_t)p * n + i];
-    s->y[(size_t)n * K + l] = 0.0;
-    s->y[(size_t)(n + 1) * K + l] = 0.0;
-    s->t[l] = e->t_out[0];
-    s->h[l] = 0.0;
-    s->facold[l] = 1e-4;
-    s->reject[l] = 0;
-    s->fail[l] = FAIL_NONE;
-    s->steps[l] = 0;
-    double *out = e->y_out + (size_t)p * e->n_out * n2;
-    long nrow = 0;
-    while (nrow < e->n_out && e->t_out[nrow] <= s->t[l]) {
-        for (int i = 0; i < n2; ++i) out[(size_t)nrow * n2 + i] = s->y[(size_t)i * K + l];
-        nrow++;
-    }
-    e->rows[p] = nrow;
-    if (!finite_lane(s->y, n2, l)) {
-        e->status[p] = ODE_NONFINITE;
+    memcpy(L->y, e->y0 + (size_t)p * n, sizeof(double) * (size_t)n);
+    L->y[n] = 0.0;
+    L->y[n + 1] = 0.0;
+    L->t = e->t_out[0];
+    L->h = 0.0;
+    L->facold = 1e-4;
+    L->reject = 0;
+    L->fail = FAIL_NONE;
+    L->rcode = 0;
+    L->steps = 0;
+    if (!all_finite(n2, L->y)) {
         finish(e, s, l, ODE_NONFINITE, 0);
         return 0;
     }
+    double *out = e->y_out + (size_t)p * e->n_out * n2;
+    long nrow = 0;
+    while (nrow < e->n_out && e->t_out[nrow] <= L->t) {
+        memcpy(out + (size_t)nrow * n2, L->y, sizeof(double) * (size_t)n2);
+        nrow++;
+    }
+    e->rows[p] = nrow;
     if (nrow == e->n_out) {
         finish(e, s, l, ODE_OK, 0);
         return 0;
     }
-    s->phase[l] = LANE_INIT;
     return 1;
 }
 
-/* Fill idle lanes from the queue and start them: f(t0, y0) and Hairer's starting
- * step (ode.c: initial_step), the new lanes' evaluations batched. */
-static void refill(ensemble_ctx *e, lanes_state *s)
+/* Lane l takes the next point of the queue that needs integrating (and asks for its
+ * f(t0, y0)), or rests at a harmless input when the queue is empty. */
+static void take_next(ensemble_ctx *e, lanes_state *s, int l)
 {
-    const int n2 = s->n2, ne = s->ne;
+    lane *L = &s->ln[l];
+    while (s->next < e->n_points)
+        if (load(e, s, l, s->next++)) {
+            request(L, LANE_F0, L->t, L->y, L->k[0]);
+            return;
+        }
+    memset(&L->drive, 0, sizeof L->drive);
+    request(L, LANE_IDLE, 0.0, s->zero, s->sink);
+}
+
+static void begin_step(ensemble_ctx *e, lanes_state *s, int l);
+
+/* Stage L->stage of the step: its input (rk_stages), then the request. */
+static void stage(ensemble_ctx *e, lanes_state *s, int l);
+
+/* initial_step's Euler trial point y0 + h f0, up to 8 of them, h cut by 10 after each
+ * failure; when none could be evaluated the run starts with the last h. */
+static void euler_trial(ensemble_ctx *e, lanes_state *s, int l)
+{
+    lane *L = &s->ln[l];
+    const int n2 = s->n2;
+    while (L->attempt < 8) {
+        for (int i = 0; i < n2; i++) L->ytmp[i] = L->y[i] + L->hinit * L->k[0][i];
+        if (all_finite(n2, L->ytmp)) {
+            request(L, LANE_EULER, L->t + L->hinit, L->ytmp, L->k[1]);
+            return;
+        }
+        L->hinit *= 0.1;
+        L->attempt++;
+    }
+    const double hmax = e->max_step > 0.0 ? e->max_step : INFINITY;
+    L->h = fmin(L->hinit, hmax);
+    begin_step(e, s, l);
+}
+
+/* The rejected step (ode_integrate: "Rejected"): r says why (EV_OK: the error). */
+static void reject_step(ensemble_ctx *e, lanes_state *s, int l, int r)
+{
+    lane *L = &s->ln[l];
+    const rk_method *m = &method_dop853;
+    L->fail = (r == EV_RHS) ? FAIL_RHS : (r == EV_NONFINITE) ? FAIL_NONFINITE : FAIL_ERROR;
+    const double fac11 = pow(L->err, m->expo1);
+    L->h = L->h / fmin(1.0 / m->facmin, fac11 / m->safe);
+    L->reject = 1;
+    e->nreject[L->point]++;
+    begin_step(e, s, l);
+}
+
+/* The top of ode_integrate's loop: the step's limits, then its first stage. */
+static void begin_step(ensemble_ctx *e, lanes_state *s, int l)
+{
+    lane *L = &s->ln[l];
+    const double t_end = e->t_out[e->n_out - 1];
+    const double t_scale = fmax(fabs(e->t_out[0]), fabs(t_end));
+    const double min_rel = fmax(e->min_step_rel, 4.0 * DBL_EPSILON);
+    const long max_steps = e->max_steps > 0 ? e->max_steps : DEFAULT_MAX_STEPS;
+    if (L->steps >= max_steps) {
+        finish(e, s, l, ODE_MAX_STEPS, 0);
+        take_next(e, s, l);
+        return;
+    }
+    if (L->h < min_rel * fmax(fabs(L->t), t_scale)) {
+        const int f = L->fail;
+        finish(e, s, l, f == FAIL_RHS ? ODE_RHS_FAILED : f == FAIL_NONFINITE ? ODE_NONFINITE : ODE_STEP_COLLAPSE,
+               f == FAIL_RHS ? L->rcode : 0);
+        take_next(e, s, l);
+        return;
+    }
+    L->h_want = L->h;
+    L->last = 0;
+    if (L->t + 1.01 * L->h >= t_end) {
+        L->h = t_end - L->t;
+        L->last = 1;
+    }
+    L->t_new = L->last ? t_end : L->t + L->h;
+    L->steps++;
+    e->nstep[L->point]++;
+    s->attempts++;
+    L->err = INFINITY;
+    L->stage = 1;
+    stage(e, s, l);
+}
+
+static void stage(ensemble_ctx *e, lanes_state *s, int l)
+{
+    lane *L = &s->ln[l];
+    const rk_method *m = &method_dop853;
+    const int st = L->stage;
+    if (!combine(s->n2, L->y, L->h, m->a + (size_t)st * (size_t)m->lda, st, L->k, L->ytmp)) {
+        reject_step(e, s, l, EV_NONFINITE);
+        return;
+    }
+    request(L, LANE_STEP, (m->c[st] == 1.0) ? L->t_new : L->t + m->c[st] * L->h, L->ytmp, L->k[st]);
+}
+
+/* The accepted step: controller, output rows in (t, t_new], commit, check. */
+static void accept_step(ensemble_ctx *e, lanes_state *s, int l, int dense)
+{
+    lane *L = &s->ln[l];
+    const rk_method *m = &method_dop853;
+    const int n2 = s->n2, J = e->J, p = L->point;
+    const double hmax = e->max_step > 0.0 ? e->max_step : INFINITY;
+    const double facc1 = 1.0 / m->facmin, facc2 = 1.0 / m->facmax;
+    const double h = L->h;
+    if (dense) {                                      /* dense_prepare's coefficients */
+        const double *fnew = L->k[m->s];
+        for (int i = 0; i < n2; i++) {
+            const double ydiff = L->ynew[i] - L->y[i];
+            const double bspl = h * L->k[0][i] - ydiff;
+            L->rc[1][i] = ydiff;
+            L->rc[2][i] = bspl;
+            L->rc[3][i] = ydiff - h * fnew[i] - bspl;
+        }
+        for (int q = 0; q < 4; q++)                   /* 0 + sum_j (h d_qj) k_j, as ode.c sums it */
+            combine(n2, s->zero, h, dp8_d[q], m->s_total, L->k, L->rc[4 + q]);
+    }
+    const double err = L->err;
+    const double fac11 = pow(err, m->expo1);
+    double fac = fac11 / pow(L->facold, m->beta) / m->safe;
+    const int growth_capped = !(fac > facc2);
+    fac = fmax(facc2, fmin(facc1, fac));
+    double hnew = fmin(h / fac, hmax);
+    if (L->reject) hnew = fmin(hnew, h);
+    L->facold = fmax(err, 1e-4);
+    L->reject = 0;
+    L->fail = FAIL_NONE;
+    e->naccept[p]++;
+    double *out = e->y_out + (size_t)p * e->n_out * n2;
+    while (e->rows[p] < e->n_out && e->t_out[e->rows[p]] <= L->t_new) {
+        double *row = out + (size_t)e->rows[p] * n2;
+        if (e->t_out[e->rows[p]] == L->t_new)
+            memcpy(row, L->ynew, (size_t)n2 * sizeof *row);
+        else
+            dense_eval(n2, m->n_dense, (e->t_out[e->rows[p]] - L->t) / h, L->y, L->rc, row);
+        e->rows[p]++;
+    }
+    /* commit: y <- y_new, k0 <- f(t_new, y_new) (FSAL), by swapping the vectors */
+    double *tmp = L->y;
+    L->y = L->ynew;
+    L->ynew = tmp;
+    tmp = L->k[0];
+    L->k[0] = L->k[m->s];
+    L->k[m->s] = tmp;
+    L->t = L->t_new;
+    if (L->last && h < L->h_want && growth_capped) hnew = fmax(hnew, fmin(L->h_want, hmax));
+    L->h = hnew;
+    if (e->max_tip > 0.0 && e->tip) {                 /* system_check */
+        double w = 0.0;
+        for (int j = 0; j < J; ++j) w += e->tip[j] * L->y[1 + j];
+        if (fabs(w) > e->max_tip) {
+            finish(e, s, l, ODE_CHECK_FAILED, SYSTEM_DEFLECTION);
+            take_next(e, s, l);
+            return;
+        }
+    }
+    if (L->last) {
+        finish(e, s, l, ODE_OK, 0);
+        take_next(e, s, l);
+        return;
+    }
+    begin_step(e, s, l);
+}
+
+/* Lane l's request was evaluated with outcome r: go on to its next request. */
+static void on_result(ensemble_ctx *e, lanes_state *s, int l, int r)
+{
+    lane *L = &s->ln[l];
+    const rk_method *m = &method_dop853;
+    const int n2 = s->n2, ne = s->ne, p = L->point;
+    const double rtol = e->rtol, atol = e->atol;
     const double hmax = e->max_step > 0.0 ? e->max_step : INFINITY;
     const double t_end = e->t_out[e->n_out - 1];
-    for (;;) {
-        int use[K], any = 0;
-        for (int l = 0; l < K; ++l) {
-            use[l] = 0;
-            while (s->phase[l] == LANE_IDLE && s->next < e->n_points)
-                load(e, s, l, s->next++);
-            if (s->phase[l] == LANE_INIT) { use[l] = 1; any = 1; s->ts[l] = s->t[l]; }
+    switch (L->phase) {
+    case LANE_F0: {                                   /* k0 = f(t0, y0): initial_step */
+        if (r != EV_OK) {
+            finish(e, s, l, r == EV_RHS ? ODE_RHS_FAILED : ODE_NONFINITE, r == EV_RHS ? L->rcode : 0);
+            take_next(e, s, l);
+            return;
         }
-        if (!any) return;
-        rhs_lanes(e, s, s->y, s->F, use);                  /* k0 = f(t0, y0) */
-        int ist[K];                  /* 1: Euler trial to evaluate, 2: evaluated, 3: gave up */
-        for (int l = 0; l < K; ++l) {
-            ist[l] = 0;
-            if (!use[l]) continue;
-            if (s->r[l] != EV_OK) {
-                finish(e, s, l, s->r[l] == EV_RHS ? ODE_RHS_FAILED : ODE_NONFINITE,
-                       s->r[l] == EV_RHS ? s->rcode[l] : 0);
-                continue;
-            }
-            for (int i = 0; i < n2; i++) s->k[0][(size_t)i * K + l] = s->F[(size_t)i * K + l];
-            const double *y0 = s->y, *f0 = s->k[0];
-            double d0 = 0.0, d1 = 0.0;
-            for (int i = 0; i < ne; i++) {
-                const double yi = y0[(size_t)i * K + l], fi = f0[(size_t)i * K + l];
-                const double sk = err_scale(e->atol, e->rtol, yi, 0.0);
-                d0 += (yi / sk) * (yi / sk);
-                d1 += (fi / sk) * (fi / sk);
-            }
-            d0 = sqrt(d0 / ne);
-            d1 = sqrt(d1 / ne);
-            double h = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
-            s->hinit[l] = fmin(h, fmin(hmax, t_end - s->t[l]));
-            s->d1[l] = d1;
-            ist[l] = 1;
+        const double *y0 = L->y, *f0 = L->k[0];
+        double d0 = 0.0, d1 = 0.0;
+        for (int i = 0; i < ne; i++) {
+            const double sk = err_scale(atol, rtol, y0[i], 0.0);
+            d0 += (y0[i] / sk) * (y0[i] / sk);
+            d1 += (f0[i] / sk) * (f0[i] / sk);
         }
-        /* Euler trial points: up to 8 attempts, h cut by 10 after each failure */
-        for (int attempt = 0; attempt < 8; ++attempt) {
-            int trial[K], more = 0;
-            for (int l = 0; l < K; ++l) {
-                trial[l] = 0;
-                if (ist[l] != 1) continue;
-                for (int i = 0; i < n2; i++)
-                    s->ytmp[(size_t)i * K + l] = s->y[(size_t)i * K + l] + s->hinit[l] * s->k[0][(size_t)i * K + l];
-                s->ts[l] = s->t[l] + s->hinit[l];
-                if (!finite_lane(s->ytmp, n2, l)) { s->hinit[l] *= 0.1; continue; }
-                trial[l] = 1;
-                more = 1;
-            }
-            if (more) rhs_lanes(e, s, s->ytmp, s->F, trial);
-            int left = 0;
-            for (int l = 0; l < K; ++l) {
-                if (trial[l] && s->r[l] == EV_OK) {
-                    ist[l] = 2;
-                    for (int i = 0; i < n2; i++) s->k[1][(size_t)i * K + l] = s->F[(size_t)i * K + l];
-                } else if (trial[l]) {
-                    s->hinit[l] *= 0.1;
-                }
-                left |= ist[l] == 1;
-            }
-            if (!left) break;
+        d0 = sqrt(d0 / ne);
+        d1 = sqrt(d1 / ne);
+        const double h = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+        L->hinit = fmin(h, fmin(hmax, t_end - L->t));
+        L->d1 = d1;
+        L->attempt = 0;
+        euler_trial(e, s, l);
+        return;
+    }
+    case LANE_EULER: {
+        if (r != EV_OK) {
+            L->hinit *= 0.1;
+            L->attempt++;
+            euler_trial(e, s, l);
+            return;
         }
-        for (int l = 0; l < K; ++l) {
-            if (s->phase[l] != LANE_INIT) continue;
-            double h = s->hinit[l];
-            if (ist[l] == 2) {                           /* the trial point was evaluated */
-                double d2 = 0.0;
-                for (int i = 0; i < ne; i++) {
-                    const double ei = (s->k[1][(size_t)i * K + l] - s->k[0][(size_t)i * K + l])
-                                      / err_scale(e->atol, e->rtol, s->y[(size_t)i * K + l], 0.0);
-                    d2 += ei * ei;
-                }
-                d2 = sqrt(d2 / ne) / h;
-                const double der12 = fmax(s->d1[l], d2);
-                const double h1 = (der12 <= 1e-15) ? fmax(1e-6, h * 1e-3) : pow(0.01 / der12, 1.0 / 8);
-                h = fmin(fmin(100.0 * h, h1), fmin(hmax, t_end - s->t[l]));
-            }
-            s->h[l] = fmin(h, hmax);
-            s->phase[l] = LANE_RUN;
+        const double h = L->hinit;
+        double d2 = 0.0;
+        for (int i = 0; i < ne; i++) {
+            const double ei = (L->k[1][i] - L->k[0][i]) / err_scale(atol, rtol, L->y[i], 0.0);
+            d2 += ei * ei;
         }
+        d2 = sqrt(d2 / ne) / h;
+        const double der12 = fmax(L->d1, d2);
+        const double h1 = (der12 <= 1e-15) ? fmax(1e-6, h * 1e-3) : pow(0.01 / der12, 1.0 / m->iord);
+        L->h = fmin(fmin(fmin(100.0 * h, h1), fmin(hmax, t_end - L->t)), hmax);
+        begin_step(e, s, l);
+        return;
+    }
+    case LANE_STEP:
+        if (r != EV_OK) {
+            reject_step(e, s, l, r);
+            return;
+        }
+        if (L->stage < m->s - 1) {                    /* the next stage */
+            L->stage++;
+            stage(e, s, l);
+        } else if (L->stage == m->s - 1) {            /* y_new, the error, then f(t_new, y_new) */
+            if (!combine(n2, L->y, L->h, m->a + (size_t)m->s * (size_t)m->lda, m->s, L->k, L->ynew)) {
+                reject_step(e, s, l, EV_NONFINITE);
+                return;
+            }
+            double err = error_estimate(ne, L->h, L->y, L->ynew, L->k, rtol, atol);
+            if (!(err <= DBL_MAX)) err = INFINITY;
+            L->err = err;
+            if (!(err <= 1.0)) {
+                reject_step(e, s, l, EV_OK);
+                return;
+            }
+            L->stage = m->s;
+            request(L, LANE_STEP, L->t_new, L->ynew, L->k[m->s]);
+        } else if (L->stage == m->s) {                /* the dense output if an output time is inside */
+            if (e->rows[p] < e->n_out && e->t_out[e->rows[p]] < L->t_new) {
+                L->stage = m->s + 1;
+                stage(e, s, l);
+            } else {
+                accept_step(e, s, l, 0);
+            }
+        } else if (L->stage < m->s_total - 1) {
+            L->stage++;
+            stage(e, s, l);
+        } else {
+            accept_step(e, s, l, 1);
+        }
+        return;
+    default:
+        return;
     }
 }
 
@@ -369,41 +645,67 @@ int ensemble_start(ensemble_ctx *e)
     s->n = 2 * (J + 1);
     s->n2 = s->n + 2;
     s->ne = s->n;
-    const size_t row = (size_t)s->n2 * K;
-    const size_t total = row * (3 + MAX_STAGES + MAX_DENSE + 1) + (size_t)(J + 1) * (J + 1) * K
-                         + (size_t)(J + 1) * K + e->work_per_lane * W + (size_t)(3 * J + 4) * W + 64;
+    const size_t n2 = (size_t)s->n2;
+#define LINES(x) (((x) + 7) / 8 * 8)                  /* doubles, rounded up to whole cache lines */
+    const size_t per_lane = LINES(n2) * (3 + MAX_STAGES + MAX_DENSE - 1);
+    const size_t total = LINES(e->work_per_lane * W) + NB * (LINES((size_t)(J + 1) * (J + 1) * W)
+                         + LINES((size_t)(3 * J + 4) * W)) + 2 * LINES(n2) + per_lane * K;
     double *buf = NULL;
     if (posix_memalign((void **)&buf, 64, total * sizeof(double)) != 0) { free(s); return ODE_NO_MEMORY; }
     memset(buf, 0, total * sizeof(double));
+    s->buf = buf;
     double *p = buf;
-    s->y = p; p += row;
-    s->ynew = p; p += row;
-    s->ytmp = p; p += row;
-    for (int j = 0; j < MAX_STAGES; ++j) { s->k[j] = p; p += row; }
-    s->rc[0] = NULL;
-    for (int j = 1; j < MAX_DENSE; ++j) { s->rc[j] = p; p += row; }
-    s->F = p; p += row;
-    s->M = p; p += (size_t)(J + 1) * (J + 1) * K;
-    s->Q = p; p += (size_t)(J + 1) * K;
-    s->work = p; p += e->work_per_lane * W;
-    s->pk = p;
-    for (int l = 0; l < K; ++l) {
-        s->phase[l] = LANE_IDLE;
-        s->point[l] = -1;
-        memset(&s->drive[l], 0, sizeof s->drive[l]);
+    s->work = p; p += LINES(e->work_per_lane * W);
+    for (int c = 0; c < NB; ++c) {
+        s->M[c] = p; p += LINES((size_t)(J + 1) * (J + 1) * W);
+        s->pk[c] = p; p += LINES((size_t)(3 * J + 4) * W);
     }
+    s->zero = p; p += LINES(n2);
+    s->sink = p; p += LINES(n2);
+    for (int l = 0; l < K; ++l) {
+        lane *L = &s->ln[l];
+        L->y = p; p += LINES(n2);
+        L->ynew = p; p += LINES(n2);
+        L->ytmp = p; p += LINES(n2);
+        for (int j = 0; j < MAX_STAGES; ++j) { L->k[j] = p; p += LINES(n2); }
+        L->rc[0] = NULL;
+        for (int j = 1; j < MAX_DENSE; ++j) { L->rc[j] = p; p += LINES(n2); }
+        L->point = -1;
+    }
+#undef LINES
     e->batches = e->lane_evals = 0;
     e->state = s;
-    (void)buf;
-    refill(e, s);
+    for (int l = 0; l < K; ++l) take_next(e, s, l);
     return 0;
+}
+
+double ensemble_cpu_evaluate(ensemble_ctx *e, long n, int what)
+{
+    lanes_state *s = e->state;
+    if (!s || n <= 0) return -1.0;
+    const int J = e->J;
+    int r[K], bad[K];
+    struct timespec a, b;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &a);
+    for (long it = 0; it < n; ++it) {
+        if (what) {
+            evaluate(e, s, r, bad);
+        } else {
+            for (int c = 0; c < NB; ++c) {            /* the packed inputs of the last evaluation */
+                double *qb = s->pk[c], *qdb = qb + (size_t)J * W, *Omb = qdb + (size_t)J * W, *taub = Omb + W;
+                e->mass_forces(e->model, s->work, qb, qdb, Omb, taub, s->M[c], taub + W);
+            }
+        }
+    }
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &b);
+    return ((double)(b.tv_sec - a.tv_sec) + 1e-9 * (double)(b.tv_nsec - a.tv_nsec)) / (double)n;
 }
 
 void ensemble_free(ensemble_ctx *e)
 {
     if (!e || !e->state) return;
     lanes_state *s = e->state;
-    free(s->y);
+    free(s->buf);
     free(s);
     e->state = NULL;
 }
@@ -412,209 +714,25 @@ int ensemble_advance(ensemble_ctx *e, long max_iterations)
 {
     lanes_state *s = e->state;
     if (!s) return -1;
-    const rk_method *m = &method_dop853;
-    const int n2 = s->n2, ne = s->ne, J = e->J;
-    const double rtol = e->rtol, atol = e->atol;
-    const double hmax = e->max_step > 0.0 ? e->max_step : INFINITY;
-    const double min_rel = fmax(e->min_step_rel, 4.0 * DBL_EPSILON);
-    const long max_steps = e->max_steps > 0 ? e->max_steps : DEFAULT_MAX_STEPS;
-    const double t_end = e->t_out[e->n_out - 1];
-    const double t_scale = fmax(fabs(e->t_out[0]), fabs(t_end));
-    const double facc1 = 1.0 / m->facmin, facc2 = 1.0 / m->facmax;
-    long it = 0;
+    const long goal = s->attempts + max_iterations * K;
     for (;;) {
-        refill(e, s);
-        /* the top of ode_integrate's loop, per lane */
-        int alive[K], any = 0;
+        int busy = 0;
+        for (int l = 0; l < K; ++l) busy |= s->ln[l].phase != LANE_IDLE;
+        if (!busy) return 1;                          /* idle lanes: the queue is empty */
+        if (max_iterations > 0 && s->attempts >= goal) return 0;
+        int r[K], bad[K];
+        evaluate(e, s, r, bad);
         for (int l = 0; l < K; ++l) {
-            alive[l] = 0;
-            if (s->phase[l] != LANE_RUN) continue;
-            const int p = s->point[l];
-            if (s->steps[l] >= max_steps) { finish(e, s, l, ODE_MAX_STEPS, 0); continue; }
-            if (s->h[l] < min_rel * fmax(fabs(s->t[l]), t_scale)) {
-                const int f = s->fail[l];
-                finish(e, s, l, f == FAIL_RHS ? ODE_RHS_FAILED : f == FAIL_NONFINITE ? ODE_NONFINITE
-                                                                                        : ODE_STEP_COLLAPSE,
-                       f == FAIL_RHS ? s->rcode[l] : 0);
-                continue;
+            lane *L = &s->ln[l];
+            if (L->phase == LANE_IDLE) continue;
+            const int p = L->point;
+            e->nfev[p]++;
+            e->lane_evals++;
+            if (r[l] == EV_RHS) {
+                e->fail_pivot[p] = bad[l] - 1;
+                L->rcode = SYSTEM_MASS_NOT_PD;
             }
-            s->h_want[l] = s->h[l];
-            s->last[l] = 0;
-            if (s->t[l] + 1.01 * s->h[l] >= t_end) {
-                s->h[l] = t_end - s->t[l];
-                s->last[l] = 1;
-            }
-            s->t_new[l] = s->last[l] ? t_end : s->t[l] + s->h[l];
-            s->steps[l]++;
-            e->nstep[p]++;
-            s->err[l] = INFINITY;
-            s->r[l] = EV_OK;
-            alive[l] = 1;
-            any = 1;
-        }
-        if (!any) {
-            int busy = 0;
-            for (int l = 0; l < K; ++l) busy |= s->phase[l] != LANE_IDLE;
-            if (!busy && s->next >= e->n_points) return 1;
-            continue;
-        }
-        /* stages 1..11 */
-        for (int st = 1; st < m->s; ++st) {
-            combine_lanes(s, s->y, s->h, m->a + (size_t)st * m->lda, st, s->ytmp);
-            int fin[K];
-            finite_lanes(s->ytmp, n2, fin);
-            for (int l = 0; l < K; ++l) {
-                s->ts[l] = (m->c[st] == 1.0) ? s->t_new[l] : s->t[l] + m->c[st] * s->h[l];
-                if (alive[l] && !fin[l]) { alive[l] = 0; s->r[l] = EV_NONFINITE; }
-            }
-            int use[K];
-            for (int l = 0; l < K; ++l) use[l] = alive[l];
-            rhs_lanes(e, s, s->ytmp, s->k[st], use);
-            for (int l = 0; l < K; ++l) if (alive[l] && s->r[l] != EV_OK) alive[l] = 0;
-        }
-        combine_lanes(s, s->y, s->h, m->a + (size_t)m->s * m->lda, m->s, s->ynew);
-        /* error estimate per lane (error_dop853), lanes innermost */
-        {
-            const double *b = dp8_a[12];
-            double sum5[K], sum3[K];
-            for (int l = 0; l < K; ++l) sum5[l] = sum3[l] = 0.0;
-            for (int i = 0; i < ne; i++) {
-                for (int l = 0; l < K; ++l) {
-                    double e5 = 0.0, bk = 0.0;
-                    for (int j = 0; j < 12; j++) {
-                        const double kj = s->k[j][(size_t)i * K + l];
-                        e5 += dp8_e5[j] * kj;
-                        bk += b[j] * kj;
-                    }
-                    double e3 = bk - dp8_bhh[0] * s->k[0][(size_t)i * K + l] - dp8_bhh[1] * s->k[8][(size_t)i * K + l]
-                                - dp8_bhh[2] * s->k[11][(size_t)i * K + l];
-                    const double sk = err_scale(atol, rtol, s->y[(size_t)i * K + l], s->ynew[(size_t)i * K + l]);
-                    e5 /= sk;
-                    e3 /= sk;
-                    sum5[l] += e5 * e5;
-                    sum3[l] += e3 * e3;
-                }
-            }
-            for (int l = 0; l < K; ++l) {
-                if (!alive[l]) continue;
-                if (!finite_lane(s->ynew, n2, l)) { alive[l] = 0; s->r[l] = EV_NONFINITE; continue; }
-                double deno = sum5[l] + 0.01 * sum3[l];
-                if (deno <= 0.0) deno = 1.0;
-                double err = fabs(s->h[l]) * sum5[l] * sqrt(1.0 / (ne * deno));
-                if (!(err <= DBL_MAX)) err = INFINITY;
-                s->err[l] = err;
-            }
-        }
-        /* f(t_new, y_new) for the lanes that accept (FSAL) */
-        int use[K], anyf = 0;
-        for (int l = 0; l < K; ++l) {
-            use[l] = alive[l] && s->err[l] <= 1.0;
-            anyf |= use[l];
-            s->ts[l] = s->t_new[l];
-            const int p = s->point[l];
-            s->want[l] = use[l] && e->rows[p] < e->n_out && e->t_out[e->rows[p]] < s->t_new[l];
-        }
-        if (anyf) {
-            rhs_lanes(e, s, s->ynew, s->k[m->s], use);
-            for (int l = 0; l < K; ++l) if (use[l] && s->r[l] != EV_OK) { alive[l] = 0; s->want[l] = 0; }
-        }
-        /* the dense output's three extra stages, for the lanes with an output time in the step */
-        int anyd = 0;
-        for (int l = 0; l < K; ++l) anyd |= s->want[l];
-        if (anyd) {
-            for (int st = 13; st < 16; ++st) {
-                combine_lanes(s, s->y, s->h, m->a + (size_t)st * m->lda, st, s->ytmp);
-                for (int l = 0; l < K; ++l) {
-                    s->ts[l] = (m->c[st] == 1.0) ? s->t_new[l] : s->t[l] + m->c[st] * s->h[l];
-                    if (s->want[l] && !finite_lane(s->ytmp, n2, l)) { s->want[l] = 0; alive[l] = 0; s->r[l] = EV_NONFINITE; }
-                }
-                int u[K];
-                for (int l = 0; l < K; ++l) u[l] = s->want[l];
-                rhs_lanes(e, s, s->ytmp, s->k[st], u);
-                for (int l = 0; l < K; ++l) if (s->want[l] && s->r[l] != EV_OK) { s->want[l] = 0; alive[l] = 0; }
-            }
-        }
-        /* reject or accept, per lane */
-        for (int l = 0; l < K; ++l) {
-            if (s->phase[l] != LANE_RUN) continue;
-            const int p = s->point[l];
-            const double h = s->h[l];
-            if (s->r[l] != EV_OK || !(s->err[l] <= 1.0)) {
-                s->fail[l] = (s->r[l] == EV_RHS) ? FAIL_RHS : (s->r[l] == EV_NONFINITE) ? FAIL_NONFINITE : FAIL_ERROR;
-                const double fac11 = pow(s->err[l], m->expo1);
-                s->h[l] = h / fmin(facc1, fac11 / m->safe);
-                s->reject[l] = 1;
-                e->nreject[p]++;
-                continue;
-            }
-            const double err = s->err[l];
-            const double fac11 = pow(err, m->expo1);
-            double fac = fac11 / pow(s->facold[l], m->beta) / m->safe;
-            const int growth_capped = !(fac > facc2);
-            fac = fmax(facc2, fmin(facc1, fac));
-            double hnew = fmin(h / fac, hmax);
-            if (s->reject[l]) hnew = fmin(hnew, h);
-            s->facold[l] = fmax(err, 1e-4);
-            s->reject[l] = 0;
-            s->fail[l] = FAIL_NONE;
-            e->naccept[p]++;
-            /* output rows in (t, t_new] */
-            double *out = e->y_out + (size_t)p * e->n_out * n2;
-            if (s->want[l]) {                                 /* dense_prepare's coefficients */
-                for (int i = 0; i < n2; i++) {
-                    const size_t o = (size_t)i * K + l;
-                    const double ydiff = s->ynew[o] - s->y[o];
-                    const double bspl = h * s->k[0][o] - ydiff;
-                    s->rc[1][o] = ydiff;
-                    s->rc[2][o] = bspl;
-                    s->rc[3][o] = ydiff - h * s->k[m->s][o] - bspl;
-                }
-                for (int q = 0; q < 4; q++) {
-                    double *rq = s->rc[4 + q];
-                    for (int i = 0; i < n2; i++) rq[(size_t)i * K + l] = 0.0;
-                    for (int j = 0; j < m->s_total; j++) {
-                        if (dp8_d[q][j] == 0.0) continue;
-                        const double hd = h * dp8_d[q][j];
-                        for (int i = 0; i < n2; i++) rq[(size_t)i * K + l] += hd * s->k[j][(size_t)i * K + l];
-                    }
-                }
-            }
-            while (e->rows[p] < e->n_out && e->t_out[e->rows[p]] <= s->t_new[l]) {
-                double *rowp = out + (size_t)e->rows[p] * n2;
-                if (e->t_out[e->rows[p]] == s->t_new[l]) {
-                    for (int i = 0; i < n2; i++) rowp[i] = s->ynew[(size_t)i * K + l];
-                } else {                                      /* dense_eval */
-                    const double theta = (e->t_out[e->rows[p]] - s->t[l]) / h, theta1 = 1.0 - theta;
-                    for (int i = 0; i < n2; i++) {
-                        const size_t o = (size_t)i * K + l;
-                        double v = s->rc[m->n_dense - 1][o];
-                        for (int r = m->n_dense - 2; r >= 1; r--) v = s->rc[r][o] + ((r & 1) ? theta1 : theta) * v;
-                        rowp[i] = s->y[o] + theta * v;
-                    }
-                }
-                e->rows[p]++;
-            }
-            /* commit: y <- y_new, k0 <- f(t_new, y_new) */
-            for (int i = 0; i < n2; i++) {
-                const size_t o = (size_t)i * K + l;
-                s->y[o] = s->ynew[o];
-                s->k[0][o] = s->k[m->s][o];
-            }
-            s->t[l] = s->t_new[l];
-            if (s->last[l] && h < s->h_want[l] && growth_capped) hnew = fmax(hnew, fmin(s->h_want[l], hmax));
-            s->h[l] = hnew;
-            if (e->max_tip > 0.0 && e->tip) {                 /* system_check */
-                double w = 0.0;
-                for (int j = 0; j < J; ++j) w += e->tip[j] * s->y[(size_t)(1 + j) * K + l];
-                if (fabs(w) > e->max_tip) { finish(e, s, l, ODE_CHECK_FAILED, SYSTEM_DEFLECTION); continue; }
-            }
-            if (s->last[l]) finish(e, s, l, ODE_OK, 0);
-        }
-        if (max_iterations > 0 && ++it >= max_iterations) {
-            refill(e, s);
-            int busy = 0;
-            for (int l = 0; l < K; ++l) busy |= s->phase[l] != LANE_IDLE;
-            return (!busy && s->next >= e->n_points) ? 1 : 0;
+            on_result(e, s, l, r[l]);
         }
     }
 }
