@@ -278,14 +278,14 @@ class QuadBody:
         if fx == "full" and fz == "outer":
             fac = form["z_factors"]
             t = self._zc(vec, self._factor(fac[con_i], self._label(fac[con_i]), "z", False))
-            KP = self._full(kernel, lab, "x", True)
-            self._partial(name, "NX * P", f"q_keep(NX, P, {KP}, {keep}, {t}, {name});", "Nx*Nx*P")
+            Kx = self._full(kernel, lab, "x", False)
+            self._partial(name, "NX * P", f"q_keep_x(NX, NQX, NQZ, {Kx}, {keep}, {t}, {name});", "Nx*Nx*P")
             f = Field("z", name, self._factor(fac[free_i], self._label(fac[free_i]), "z", False))
         elif fx == "outer" and fz == "full":
             fac = form["x_factors"]
             t = self._xc(vec, self._factor(fac[con_i], self._label(fac[con_i]), "x", False))
-            KP = self._full(kernel, lab, "z", True)
-            self._partial(name, "NY * P", f"q_keep(NY, P, {KP}, {keep}, {t}, {name});", "Ny*Ny*P")
+            Kz = self._full(kernel, lab, "z", False)
+            self._partial(name, "NY * P", f"q_keep_z(NY, NQX, NQZ, {Kz}, {keep}, {t}, {name});", "Ny*Ny*P")
             f = Field("x", name, self._factor(fac[free_i], self._label(fac[free_i]), "x", False))
         elif fx == "outer" and fz == "outer":
             fxa, fza = form["x_factors"], form["z_factors"]

@@ -712,8 +712,8 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
     const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
     const double *tf8_mono_mat = s->tab[8]; (void)tf8_mono_mat;
     const double *tf9_Omega_bil_q_qd = s->tab[9]; (void)tf9_Omega_bil_q_qd;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
@@ -733,11 +733,11 @@ static void quadrature_free_mass_forces(const beam_model *s, const double *q, co
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
@@ -808,10 +808,11 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
     const double *tf11_mono_gemv_q = s->tab[11]; (void)tf11_mono_gemv_q;
-    const double *tf12_Omega_gemv_q = s->tab[12]; (void)tf12_Omega_gemv_q;
+    const double *tf13_Omega_gemv_q = s->tab[13]; (void)tf13_Omega_gemv_q;
     const double *tf9_Omega_bil_q_qd = s->tab[9]; (void)tf9_Omega_bil_q_qd;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_HX = s->tab[12]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
@@ -838,14 +839,14 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
     double *qs_fw = w; w += NQX * NQZ;
     double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qdd, zc_qdd_tz_psi);
     q_field(NX, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
     q_field(NX, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
@@ -864,7 +865,7 @@ static void quadrature_free_jacobian(const beam_model *s, const double *q, const
     /* fused: 1 * [(2*a*rhoA) psi_psi + (-2*R*rhoA) one_HX + (-2*a*rhoA) xi_HX][q,qd] */
     dr0_dOmega += (1.0) * bilinear(J, tf9_Omega_bil_q_qd, q, qd);
     /* fused: Omega * [(-2*a*rhoA) psi_psi + (2*R*rhoA) one_HX + (2*a*rhoA) xi_HX][q] */
-    gemv_add(J, Omega, tf12_Omega_gemv_q, q, drm_dOmega);
+    gemv_add(J, Omega, tf13_Omega_gemv_q, q, drm_dOmega);
     /* fused: Omega*Omega * [(-a*rhoA) psi_psi + (R*rhoA) one_HX + (a*rhoA) xi_HX][mat] */
     mat_add(J, Omega*Omega, tf10_OmegaOmega_gemv_q, 0, Jq + J, J);
     /* fused: 1 * [(EI/a**3) psi_xx_psi_xx][mat] */
@@ -959,8 +960,8 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
     const double *tf11_mono_gemv_q = s->tab[11]; (void)tf11_mono_gemv_q;
     const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
     const double *tf8_mono_mat = s->tab[8]; (void)tf8_mono_mat;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
@@ -980,13 +981,13 @@ static void quadrature_prescribed_mass_forces(const beam_model *s, const double 
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
@@ -1035,8 +1036,8 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
     const double *tf6_mono_bil_q_q = s->tab[6]; (void)tf6_mono_bil_q_q;
     const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
     const double *tf9_Omega_bil_q_qd = s->tab[9]; (void)tf9_Omega_bil_q_qd;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
@@ -1053,11 +1054,11 @@ static double quadrature_hub_torque(const beam_model *s, const double *q, const 
     double *qs_fw = w; w += NQX * NQZ;
     double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
 
@@ -1103,8 +1104,9 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
     const double *tW = s->tab[2]; (void)tW;
     const double *tf10_OmegaOmega_gemv_q = s->tab[10]; (void)tf10_OmegaOmega_gemv_q;
     const double *tf11_mono_gemv_q = s->tab[11]; (void)tf11_mono_gemv_q;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_HX = s->tab[12]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
@@ -1122,16 +1124,16 @@ static void quadrature_prescribed_jacobian(const beam_model *s, const double *q,
     double *qs_fw = w; w += NQX * NQZ;
     double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qdd, zc_qdd_tz_psi);
     q_field(NX, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_keep(NX, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
     memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
@@ -1187,11 +1189,11 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
     const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf13_mono_bil_qd_qd = s->tab[13]; (void)tf13_mono_bil_qd_qd;
-    const double *tf14_OmegaOmega_bil_q_q = s->tab[14]; (void)tf14_OmegaOmega_bil_q_q;
+    const double *tf14_mono_bil_qd_qd = s->tab[14]; (void)tf14_mono_bil_qd_qd;
+    const double *tf15_OmegaOmega_bil_q_q = s->tab[15]; (void)tf15_OmegaOmega_bil_q_q;
     const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
@@ -1202,7 +1204,7 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
     double *c_k_HX_0_q_q = w; w += P;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
@@ -1210,11 +1212,11 @@ static double quadrature_kinetic_energy(const beam_model *s, const double *q, co
 
     double E = 0.0;
     /* fused: 1 * [(a*rhoA/2) psi_psi][qd,qd] */
-    E += (1.0) * bilinear(J, tf13_mono_bil_qd_qd, qd, qd);
+    E += (1.0) * bilinear(J, tf14_mono_bil_qd_qd, qd, qd);
     /* fused: Omega * [(-R*a*rhoA) one_psi + (-a**2*rhoA) xi_psi][qd] */
     E += (Omega) * dot(J, tf7_mono_vec, qd);
     /* fused: Omega*Omega * [(a*rhoA/2) psi_psi + (-R*rhoA/2) one_HX + (-a*rhoA/2) xi_HX][q,q] */
-    E += (Omega*Omega) * bilinear(J, tf14_OmegaOmega_bil_q_q, q, q);
+    E += (Omega*Omega) * bilinear(J, tf15_OmegaOmega_bil_q_q, q, q);
     /* hub_inertia: J_oh*Omega**2/2 * 1[] */
     E += (1.0/2.0)*J_oh*pow(Omega, 2);
     /* rigid_body_inertia: Omega**2*a*rhoA*(3*R**2 + 3*R*a + a**2)/6 * 1[] */
@@ -1241,11 +1243,11 @@ static double quadrature_strain_energy(const beam_model *s, const double *q)
     (void)w; (void)a; (void)rhoA; (void)EI; (void)R; (void)J_oh;
     const int P = NQX * NQZ;
     (void)P;
-    const double *tf15_mono_bil_q_q = s->tab[15]; (void)tf15_mono_bil_q_q;
+    const double *tf16_mono_bil_q_q = s->tab[16]; (void)tf16_mono_bil_q_q;
 
     double E = 0.0;
     /* fused: 1 * [(EI/(2*a**3)) psi_xx_psi_xx][q,q] */
-    E += (1.0) * bilinear(J, tf15_mono_bil_q_q, q, q);
+    E += (1.0) * bilinear(J, tf16_mono_bil_q_q, q, q);
 
     return E;
 }
@@ -1263,8 +1265,8 @@ static double quadrature_hub_momentum(const beam_model *s, const double *q, cons
     const double *tW = s->tab[2]; (void)tW;
     const double *tf6_mono_bil_q_q = s->tab[6]; (void)tf6_mono_bil_q_q;
     const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
@@ -1275,7 +1277,7 @@ static double quadrature_hub_momentum(const beam_model *s, const double *q, cons
     double *c_k_HX_0_q_q = w; w += P;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);

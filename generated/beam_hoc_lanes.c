@@ -61,8 +61,8 @@ void beam_hoc_lanes_free_mass_forces(const beam_model *s, double *work_, const d
     const double *tf7_mono_vec = s->tab[7]; (void)tf7_mono_vec;
     const double *tf8_mono_mat = s->tab[8]; (void)tf8_mono_mat;
     const double *tf9_Omega_bil_q_qd = s->tab[9]; (void)tf9_Omega_bil_q_qd;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
@@ -82,11 +82,11 @@ void beam_hoc_lanes_free_mass_forces(const beam_model *s, double *work_, const d
     lane_t *Rm = w; w += J;
     memset(Rm, 0, sizeof(lane_t) * (size_t)(J));
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);

@@ -21,18 +21,44 @@ static inline void axpy(int n, double c, const double *x, double *out)
     for (int i = 0; i < n; ++i) out[i] += c * x[i];
 }
 
+/* d[i] = sum_j A[i][j] x[j] (A: n x J), eight rows at a time: the eight sums are
+ * independent chains (each still in the order of j, as dot()), so that their
+ * additions overlap instead of waiting on one another. */
+static inline void dot_rows(int n, int J, const double *A, const double *x, double *d)
+{
+    int i = 0;
+    for (; i + 8 <= n; i += 8) {
+        const double *a = A + (size_t)i * J;
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0, s4 = 0.0, s5 = 0.0, s6 = 0.0, s7 = 0.0;
+        for (int j = 0; j < J; ++j) {
+            const double xj = x[j];
+            s0 += a[j] * xj;         s1 += a[J + j] * xj;
+            s2 += a[2 * J + j] * xj; s3 += a[3 * J + j] * xj;
+            s4 += a[4 * J + j] * xj; s5 += a[5 * J + j] * xj;
+            s6 += a[6 * J + j] * xj; s7 += a[7 * J + j] * xj;
+        }
+        d[i] = s0;     d[i + 1] = s1; d[i + 2] = s2; d[i + 3] = s3;
+        d[i + 4] = s4; d[i + 5] = s5; d[i + 6] = s6; d[i + 7] = s7;
+    }
+    for (; i < n; ++i) d[i] = dot(J, A + (size_t)i * J, x);
+}
+
 /* x^T A y, A dense J x J */
 static inline double bilinear(int J, const double *A, const double *x, const double *y)
 {
+    double d[J > 0 ? J : 1];
+    dot_rows(J, J, A, y, d);
     double s = 0.0;
-    for (int i = 0; i < J; ++i) s += x[i] * dot(J, A + (size_t)i * J, y);
+    for (int i = 0; i < J; ++i) s += x[i] * d[i];
     return s;
 }
 
 /* out[i] += c sum_j A[i][j] x[j] */
 static inline void gemv_add(int J, double c, const double *A, const double *x, double *out)
 {
-    for (int i = 0; i < J; ++i) out[i] += c * dot(J, A + (size_t)i * J, x);
+    double d[J > 0 ? J : 1];
+    dot_rows(J, J, A, x, d);
+    for (int i = 0; i < J; ++i) out[i] += c * d[i];
 }
 
 /* out[i] += c sum_j A[j][i] x[j] */
@@ -198,23 +224,27 @@ static inline void q_zc(int Nx, int Ny, int G, int H, const double *b, const dou
 static inline void q_xc(int Nx, int Ny, int G, int H, const double *b, const double *v, double *tP)
 {
     const size_t P = (size_t)G * H;
+    double acc[G > 0 ? G : 1];
     for (int s = 0; s < Ny; ++s) {
         double *t = tP + (size_t)s * P;
-        for (int g = 0; g < G; ++g) {
-            double acc = 0.0;
-            for (int r = 0; r < Nx; ++r) acc += v[r * Ny + s] * b[(size_t)r * G + g];
-            for (int h = 0; h < H; ++h) t[(size_t)g * H + h] = acc;
+        for (int g = 0; g < G; ++g) acc[g] = 0.0;
+        for (int r = 0; r < Nx; ++r) {
+            const double vr = v[r * Ny + s];
+            const double *br = b + (size_t)r * G;
+            for (int g = 0; g < G; ++g) acc[g] += vr * br[g];
         }
+        for (int g = 0; g < G; ++g)
+            for (int h = 0; h < H; ++h) t[(size_t)g * H + h] = acc[g];
     }
 }
 
-/* f[p] = sum_i A[i][p] B[i][p] */
+/* f[p] = sum_i A[i][p] B[i][p]   (the sum over i kept in a register per point) */
 static inline void q_field(int N, int P, const double *A, const double *B, double *f)
 {
-    for (int p = 0; p < P; ++p) f[p] = A[p] * B[p];
-    for (int i = 1; i < N; ++i) {
-        const double *a = A + (size_t)i * P, *b = B + (size_t)i * P;
-        for (int p = 0; p < P; ++p) f[p] += a[p] * b[p];
+    for (int p = 0; p < P; ++p) {
+        double acc = A[p] * B[p];
+        for (int i = 1; i < N; ++i) acc += A[(size_t)i * P + p] * B[(size_t)i * P + p];
+        f[p] = acc;
     }
 }
 
@@ -234,18 +264,49 @@ static inline void q_dotv(int J, int P, const double *v, const double *U, double
     }
 }
 
-/* U[i][p] = sum_k K[i][k][p] t[k][p]   (trans: K[k][i][p]) */
-static inline void q_keep(int N, int P, const double *K, int trans, const double *t, double *U)
+/* U[i][p] = sum_k Kx[i][k][g] t[k][p]   (trans: Kx[k][i][g]); Kx the 1-D table in xi
+ * (the table is not repeated over zeta: H times less memory to read) */
+static inline void q_keep_x(int N, int G, int H, const double *Kx, int trans, const double *t, double *U)
 {
-    for (int i = 0; i < N; ++i) {
-        double *u = U + (size_t)i * P;
-        for (int p = 0; p < P; ++p) u[p] = 0.0;
-        for (int k = 0; k < N; ++k) {
-            const double *kk = K + ((size_t)(trans ? k * N + i : i * N + k)) * P;
-            const double *tk = t + (size_t)k * P;
-            for (int p = 0; p < P; ++p) u[p] += kk[p] * tk[p];
+    const size_t P = (size_t)G * H;
+    double acc[H > 0 ? H : 1];
+    for (int i = 0; i < N; ++i)
+        for (int g = 0; g < G; ++g) {
+            for (int h = 0; h < H; ++h) acc[h] = 0.0;
+            for (int k = 0; k < N; ++k) {
+                const double kk = Kx[(size_t)(trans ? k * N + i : i * N + k) * G + g];
+                const double *tk = t + (size_t)k * P + (size_t)g * H;
+                for (int h = 0; h < H; ++h) acc[h] += kk * tk[h];
+            }
+            double *u = U + (size_t)i * P + (size_t)g * H;
+            for (int h = 0; h < H; ++h) u[h] = acc[h];
         }
-    }
+}
+
+/* U[i][p] = sum_k Kz[i][k][h] t[k][p]   (trans: Kz[k][i][h]); Kz the 1-D table in zeta.
+ * t is an x-form contraction (q_xc: t[k][p] = t[k][g] for every h); for rows of two
+ * vectors or more (H >= 8) it is read once per (k, g) and broadcast over the row (the
+ * same values: the sums are those of the other loop, which is faster for short rows). */
+static inline void q_keep_z(int N, int G, int H, const double *Kz, int trans, const double *t, double *U)
+{
+    const size_t P = (size_t)G * H;
+    double acc[H > 0 ? H : 1];
+    for (int i = 0; i < N; ++i)
+        for (int g = 0; g < G; ++g) {
+            for (int h = 0; h < H; ++h) acc[h] = 0.0;
+            for (int k = 0; k < N; ++k) {
+                const double *kk = Kz + (size_t)(trans ? k * N + i : i * N + k) * H;
+                const double *tk = t + (size_t)k * P + (size_t)g * H;
+                if (H >= 8) {
+                    const double tkg = tk[0];
+                    for (int h = 0; h < H; ++h) acc[h] += kk[h] * tkg;
+                } else {
+                    for (int h = 0; h < H; ++h) acc[h] += kk[h] * tk[h];
+                }
+            }
+            double *u = U + (size_t)i * P + (size_t)g * H;
+            for (int h = 0; h < H; ++h) u[h] = acc[h];
+        }
 }
 
 /* U[(r,s)][p] = sum_{r',s'} Kx[r][r'][p] Kz[s][s'][p] v[r',s'] (trans: both index pairs swapped);
@@ -301,48 +362,62 @@ static inline double q_ss(int P, const double *W, const double *f, const double 
     return acc;
 }
 
+/* aT[k][i] = a[i][k]   (a: n x m) */
+static inline void q_transpose(int n, int m, const double *a, double *aT)
+{
+    for (int i = 0; i < n; ++i)
+        for (int k = 0; k < m; ++k) aT[(size_t)k * n + i] = a[(size_t)i * m + k];
+}
+
+/* The sums over h (or g) of the pairings below run with the other index
+ * innermost (all g, or all s, at once), so that independent sums proceed
+ * side by side; each sum keeps its own order (h = 0, 1, ...). */
+
 /* out[r*Ny + s] += c sum_h a[s][h] sum_g fw[p] U[r][p]   (z form); tmp: Nx*H */
 static inline void q_vz(int Nx, int Ny, int G, int H, double c, const double *fw, const double *U,
                         const double *a, double *tmp, double *out)
 {
     const size_t P = (size_t)G * H;
+    double aT[Ny * H > 0 ? Ny * H : 1], acc[Nx * Ny > 0 ? Nx * Ny : 1];
+    q_transpose(Ny, H, a, aT);
     for (int r = 0; r < Nx; ++r) {
         double *y = tmp + (size_t)r * H;
         const double *u = U + (size_t)r * P;
         for (int h = 0; h < H; ++h) y[h] = 0.0;
         for (int g = 0; g < G; ++g)
             for (int h = 0; h < H; ++h) y[h] += fw[(size_t)g * H + h] * u[(size_t)g * H + h];
-        for (int s = 0; s < Ny; ++s) {
-            const double *as = a + (size_t)s * H;
-            double acc = 0.0;
-            for (int h = 0; h < H; ++h) acc += as[h] * y[h];
-            out[r * Ny + s] += c * acc;
-        }
     }
+    /* out[r][s] += c sum_h aT[h][s] y[r][h], all (r, s) at once */
+    for (int k = 0; k < Nx * Ny; ++k) acc[k] = 0.0;
+    for (int h = 0; h < H; ++h)
+        for (int r = 0; r < Nx; ++r) {
+            const double yh = tmp[(size_t)r * H + h];
+            for (int k = 0; k < Ny; ++k) acc[r * Ny + k] += aT[(size_t)h * Ny + k] * yh;
+        }
+    for (int k = 0; k < Nx * Ny; ++k) out[k] += c * acc[k];
 }
 
-/* out[r*Ny + s] += c sum_g a[r][g] sum_h fw[p] U[s][p]   (x form); tmp: Ny*G */
+/* out[r*Ny + s] += c sum_g a[r][g] sum_h fw[p] U[s][p]   (x form); tmp: Ny*G (as [g][s]) */
 static inline void q_vx(int Nx, int Ny, int G, int H, double c, const double *fw, const double *U,
                         const double *a, double *tmp, double *out)
 {
     const size_t P = (size_t)G * H;
-    for (int s = 0; s < Ny; ++s) {
-        const double *u = U + (size_t)s * P;
-        double *y = tmp + (size_t)s * G;
-        for (int g = 0; g < G; ++g) {
-            double acc = 0.0;
-            for (int h = 0; h < H; ++h) acc += fw[(size_t)g * H + h] * u[(size_t)g * H + h];
-            y[g] = acc;
+    double acc[Ny > 0 ? Ny : 1];
+    /* y[g][s] = sum_h fw[p] U[s][p], all s at once */
+    for (int g = 0; g < G; ++g) {
+        for (int s = 0; s < Ny; ++s) acc[s] = 0.0;
+        for (int h = 0; h < H; ++h) {
+            const double f = fw[(size_t)g * H + h];
+            for (int s = 0; s < Ny; ++s) acc[s] += f * U[(size_t)s * P + (size_t)g * H + h];
         }
+        for (int s = 0; s < Ny; ++s) tmp[(size_t)g * Ny + s] = acc[s];
     }
     for (int r = 0; r < Nx; ++r) {
         const double *ar = a + (size_t)r * G;
-        for (int s = 0; s < Ny; ++s) {
-            const double *y = tmp + (size_t)s * G;
-            double acc = 0.0;
-            for (int g = 0; g < G; ++g) acc += ar[g] * y[g];
-            out[r * Ny + s] += c * acc;
-        }
+        for (int s = 0; s < Ny; ++s) acc[s] = 0.0;
+        for (int g = 0; g < G; ++g)
+            for (int s = 0; s < Ny; ++s) acc[s] += ar[g] * tmp[(size_t)g * Ny + s];
+        for (int s = 0; s < Ny; ++s) out[r * Ny + s] += c * acc[s];
     }
 }
 
@@ -350,19 +425,23 @@ static inline void q_vx(int Nx, int Ny, int G, int H, double c, const double *fw
 static inline void q_vb(int Nx, int Ny, int G, int H, double c, const double *fw, const double *ax,
                         const double *az, double *tmp, double *out)
 {
+    double aT[Ny * H > 0 ? Ny * H : 1], acc[Nx * Ny > 0 ? Nx * Ny : 1];
+    q_transpose(Ny, H, az, aT);
     for (int r = 0; r < Nx; ++r) {
         double *y = tmp + (size_t)r * H;
         const double *ar = ax + (size_t)r * G;
         for (int h = 0; h < H; ++h) y[h] = 0.0;
         for (int g = 0; g < G; ++g)
             for (int h = 0; h < H; ++h) y[h] += ar[g] * fw[(size_t)g * H + h];
-        for (int s = 0; s < Ny; ++s) {
-            const double *as = az + (size_t)s * H;
-            double acc = 0.0;
-            for (int h = 0; h < H; ++h) acc += as[h] * y[h];
-            out[r * Ny + s] += c * acc;
-        }
     }
+    /* out[r][s] += c sum_h aT[h][s] y[r][h], all (r, s) at once */
+    for (int k = 0; k < Nx * Ny; ++k) acc[k] = 0.0;
+    for (int h = 0; h < H; ++h)
+        for (int r = 0; r < Nx; ++r) {
+            const double yh = tmp[(size_t)r * H + h];
+            for (int k = 0; k < Ny; ++k) acc[r * Ny + k] += aT[(size_t)h * Ny + k] * yh;
+        }
+    for (int k = 0; k < Nx * Ny; ++k) out[k] += c * acc[k];
 }
 
 /* out[j] += c sum_p fw[p] U[j][p] */
@@ -395,21 +474,30 @@ static inline void q_xz(int N, int G, int H, const double *W, const double *U1, 
     }
 }
 
-/* X[i][k][g] = sum_h W[p] U1[i][p] U2[k][p]   (N x N x G) */
+/* X[i][k][g] = sum_h W[p] U1[i][p] U2[k][p]   (N x N x G; sym: U1 == U2, k >= i only).
+ * W, U1, U2 are first copied h-major ([h][g]), so that the sums over h run for all g
+ * at once over contiguous memory (as q_xz's over g); each sum in the order of h, each
+ * term (W U1) U2 with W U1 formed once per i. */
 static inline void q_xx(int N, int G, int H, const double *W, const double *U1, const double *U2,
                         int sym, double *X)
 {
     const size_t P = (size_t)G * H;
+    double WT[P > 0 ? P : 1], wu[P > 0 ? P : 1], T1[N * P > 0 ? N * P : 1], T2b[!sym && N * P > 0 ? N * P : 1];
+    double *T2 = sym ? T1 : T2b;
+    q_transpose(G, H, W, WT);
+    for (int i = 0; i < N; ++i) q_transpose(G, H, U1 + (size_t)i * P, T1 + (size_t)i * P);
+    if (!sym)
+        for (int i = 0; i < N; ++i) q_transpose(G, H, U2 + (size_t)i * P, T2 + (size_t)i * P);
     for (int i = 0; i < N; ++i) {
-        const double *u1 = U1 + (size_t)i * P;
+        const double *u1 = T1 + (size_t)i * P;
+        for (size_t p = 0; p < P; ++p) wu[p] = WT[p] * u1[p];
         for (int k = sym ? i : 0; k < N; ++k) {
-            const double *u2 = U2 + (size_t)k * P;
+            const double *u2 = T2 + (size_t)k * P;
             double *x = X + ((size_t)i * N + k) * G;
-            for (int g = 0; g < G; ++g) {
-                const size_t o = (size_t)g * H;
-                double acc = 0.0;
-                for (int h = 0; h < H; ++h) acc += W[o + h] * u1[o + h] * u2[o + h];
-                x[g] = acc;
+            for (int g = 0; g < G; ++g) x[g] = 0.0;
+            for (int h = 0; h < H; ++h) {
+                const size_t o = (size_t)h * G;
+                for (int g = 0; g < G; ++g) x[g] += wu[o + g] * u2[o + g];
             }
         }
     }
@@ -437,74 +525,113 @@ static inline void q_kx(int N, int G, int H, const double *fw, const double *K, 
         for (int k = 0; k < N; ++k) {
             const double *kk = K + (size_t)(trans ? k * N + i : i * N + k) * P;
             double *x = X + ((size_t)i * N + k) * G;
-            for (int g = 0; g < G; ++g) {
-                double acc = 0.0;
-                for (int h = 0; h < H; ++h) acc += fw[(size_t)g * H + h] * kk[(size_t)g * H + h];
-                x[g] = acc;
-            }
+            for (int g = 0; g < G; ++g) x[g] = 0.0;
+            for (int h = 0; h < H; ++h)
+                for (int g = 0; g < G; ++g) x[g] += fw[(size_t)g * H + h] * kk[(size_t)g * H + h];
         }
+}
+
+/* acc[k] = sum_h (c x[h]) Z[h][k], k < n, in the order of h (two h per pass over acc) */
+static inline void q_sweep(int n, int H, double c, const double *x, const double *Z, double *acc)
+{
+    for (int k = 0; k < n; ++k) acc[k] = 0.0;
+    int h = 0;
+    for (; h + 2 <= H; h += 2) {
+        const double x0 = c * x[h], x1 = c * x[h + 1];
+        const double *z0 = Z + (size_t)h * n, *z1 = z0 + n;
+        for (int k = 0; k < n; ++k) acc[k] = (acc[k] + x0 * z0[k]) + x1 * z1[k];
+    }
+    for (; h < H; ++h) {
+        const double x0 = c * x[h];
+        const double *z0 = Z + (size_t)h * n;
+        for (int k = 0; k < n; ++k) acc[k] += x0 * z0[k];
+    }
 }
 
 /* M[(r,s)][(r',s')] += c sum_h X[r][r'][h] Z_h[s][s'], with Z_h[s][s'] = a[s][h] b[s'][h]
  * (a != NULL) or Z[s][s'][h] (Z[s'][s][h] when ztrans).  sym: X holds r' >= r only and
- * the result is symmetric (a == b): the block pairs r' > r are written on both sides. */
+ * the result is symmetric (a == b): the block pairs r' > r are written on both sides.
+ * With a, b: Z_h is formed once (Zt[h][s][s'], Ny*Ny per h) and each block (r, r')
+ * is one sweep over h of acc[s][s'] += (c X[r][r'][h]) Zt[h][s][s'], all (s, s') at
+ * once (each sum in the order of h, two h per pass over acc). */
 static inline void q_kronz(int Nx, int Ny, int H, double c, const double *X, const double *a,
                            const double *b, const double *Z, int ztrans, int sym, double *M, int ld)
 {
-    double xa[H > 0 ? H : 1];
+    const int NN = Ny * Ny;
+    if (a) {
+        double Zt[H * NN > 0 ? H * NN : 1], acc[NN > 0 ? NN : 1];
+        for (int h = 0; h < H; ++h)
+            for (int s = 0; s < Ny; ++s)
+                for (int ss = 0; ss < Ny; ++ss)
+                    Zt[(size_t)h * NN + s * Ny + ss] = a[(size_t)s * H + h] * b[(size_t)ss * H + h];
+        for (int r = 0; r < Nx; ++r)
+            for (int rr = sym ? r : 0; rr < Nx; ++rr) {
+                const double *x = X + ((size_t)r * Nx + rr) * H;
+                q_sweep(NN, H, c, x, Zt, acc);
+                for (int s = 0; s < Ny; ++s) {
+                    double *m = M + (size_t)(r * Ny + s) * ld + (size_t)rr * Ny;
+                    for (int ss = 0; ss < Ny; ++ss) m[ss] += acc[s * Ny + ss];
+                }
+                if (sym && rr > r)
+                    for (int ss = 0; ss < Ny; ++ss) {
+                        double *m = M + (size_t)(rr * Ny + ss) * ld + (size_t)r * Ny;
+                        for (int s = 0; s < Ny; ++s) m[s] += acc[s * Ny + ss];
+                    }
+            }
+        return;
+    }
     for (int r = 0; r < Nx; ++r)
         for (int rr = sym ? r : 0; rr < Nx; ++rr) {
             const double *x = X + ((size_t)r * Nx + rr) * H;
-            for (int s = 0; s < Ny; ++s) {
-                if (a) {
-                    const double *as = a + (size_t)s * H;
-                    for (int h = 0; h < H; ++h) xa[h] = c * x[h] * as[h];
-                }
+            for (int s = 0; s < Ny; ++s)
                 for (int ss = 0; ss < Ny; ++ss) {
+                    const double *z = Z + (size_t)(ztrans ? ss * Ny + s : s * Ny + ss) * H;
                     double acc = 0.0;
-                    if (a) {
-                        const double *bs = b + (size_t)ss * H;
-                        for (int h = 0; h < H; ++h) acc += xa[h] * bs[h];
-                    } else {
-                        const double *z = Z + (size_t)(ztrans ? ss * Ny + s : s * Ny + ss) * H;
-                        for (int h = 0; h < H; ++h) acc += x[h] * z[h];
-                        acc *= c;
-                    }
+                    for (int h = 0; h < H; ++h) acc += x[h] * z[h];
+                    acc *= c;
                     M[(size_t)(r * Ny + s) * ld + (size_t)rr * Ny + ss] += acc;
                     if (sym && rr > r) M[(size_t)(rr * Ny + ss) * ld + (size_t)r * Ny + s] += acc;
                 }
-            }
         }
 }
 
 /* M[(r,s)][(r',s')] += c sum_g Y_g[r][r'] X[s][s'][g], with Y_g[r][r'] = a[r][g] b[r'][g]
- * (a != NULL) or Y[r][r'][g] (Y[r'][r][g] when ytrans).  sym: X holds s' >= s only. */
+ * (a != NULL) or Y[r][r'][g] (Y[r'][r][g] when ytrans).  sym: X holds s' >= s only.
+ * With a, b: as q_kronz, Yt[g][r][r'] formed once, one sweep over g per block (s, s'). */
 static inline void q_kronx(int Nx, int Ny, int G, double c, const double *X, const double *a,
                            const double *b, const double *Y, int ytrans, int sym, double *M, int ld)
 {
-    double xs[G > 0 ? G : 1];
+    const int NN = Nx * Nx;
+    if (a) {
+        double Yt[G * NN > 0 ? G * NN : 1], acc[NN > 0 ? NN : 1];
+        for (int g = 0; g < G; ++g)
+            for (int r = 0; r < Nx; ++r)
+                for (int rr = 0; rr < Nx; ++rr)
+                    Yt[(size_t)g * NN + r * Nx + rr] = a[(size_t)r * G + g] * b[(size_t)rr * G + g];
+        for (int s = 0; s < Ny; ++s)
+            for (int ss = sym ? s : 0; ss < Ny; ++ss) {
+                const double *x = X + ((size_t)s * Ny + ss) * G;
+                q_sweep(NN, G, c, x, Yt, acc);
+                for (int r = 0; r < Nx; ++r)
+                    for (int rr = 0; rr < Nx; ++rr) {
+                        M[(size_t)(r * Ny + s) * ld + (size_t)rr * Ny + ss] += acc[r * Nx + rr];
+                        if (sym && ss > s) M[(size_t)(r * Ny + ss) * ld + (size_t)rr * Ny + s] += acc[r * Nx + rr];
+                    }
+            }
+        return;
+    }
     for (int s = 0; s < Ny; ++s)
         for (int ss = sym ? s : 0; ss < Ny; ++ss) {
             const double *x = X + ((size_t)s * Ny + ss) * G;
-            for (int r = 0; r < Nx; ++r) {
-                if (a) {
-                    const double *ar = a + (size_t)r * G;
-                    for (int g = 0; g < G; ++g) xs[g] = c * x[g] * ar[g];
-                }
+            for (int r = 0; r < Nx; ++r)
                 for (int rr = 0; rr < Nx; ++rr) {
+                    const double *y = Y + (size_t)(ytrans ? rr * Nx + r : r * Nx + rr) * G;
                     double acc = 0.0;
-                    if (a) {
-                        const double *br = b + (size_t)rr * G;
-                        for (int g = 0; g < G; ++g) acc += xs[g] * br[g];
-                    } else {
-                        const double *y = Y + (size_t)(ytrans ? rr * Nx + r : r * Nx + rr) * G;
-                        for (int g = 0; g < G; ++g) acc += x[g] * y[g];
-                        acc *= c;
-                    }
+                    for (int g = 0; g < G; ++g) acc += x[g] * y[g];
+                    acc *= c;
                     M[(size_t)(r * Ny + s) * ld + (size_t)rr * Ny + ss] += acc;
                     if (sym && ss > s) M[(size_t)(r * Ny + ss) * ld + (size_t)rr * Ny + s] += acc;
                 }
-            }
         }
 }
 

@@ -102,18 +102,33 @@ static inline lane_t lane_powi(lane_t x, int n)
         (f_)[l_p] = l_acc; \
     } } while (0)
 
-/* U[i][p] = sum_k K[i][k][p] t[k][p]   (trans: K[k][i][p]) */
-#define q_keep(N_, P_, K_, tr_, t_, U_) do { \
-    for (int l_i = 0; l_i < (N_); ++l_i) { \
-        lane_t *l_u = (U_) + (size_t)l_i * (P_); \
-        for (int l_p = 0; l_p < (P_); ++l_p) { \
-            lane_t l_acc = LZERO; \
-            for (int l_k = 0; l_k < (N_); ++l_k) \
-                l_acc += (K_)[((size_t)((tr_) ? l_k * (N_) + l_i : l_i * (N_) + l_k)) * (P_) + l_p] \
-                         * (t_)[(size_t)l_k * (P_) + l_p]; \
-            l_u[l_p] = l_acc; \
-        } \
-    } } while (0)
+/* U[i][p] = sum_k Kx[i][k][g] t[k][p]   (trans: Kx[k][i][g]; Kx the 1-D table in xi) */
+#define q_keep_x(N_, G_, H_, K_, tr_, t_, U_) do { \
+    const size_t l_P = (size_t)(G_) * (H_); \
+    for (int l_i = 0; l_i < (N_); ++l_i) \
+        for (int l_g = 0; l_g < (G_); ++l_g) \
+            for (int l_h = 0; l_h < (H_); ++l_h) { \
+                const size_t l_p = (size_t)l_g * (H_) + l_h; \
+                lane_t l_acc = LZERO; \
+                for (int l_k = 0; l_k < (N_); ++l_k) \
+                    l_acc += (K_)[((size_t)((tr_) ? l_k * (N_) + l_i : l_i * (N_) + l_k)) * (G_) + l_g] \
+                             * (t_)[(size_t)l_k * l_P + l_p]; \
+                (U_)[(size_t)l_i * l_P + l_p] = l_acc; \
+            } } while (0)
+
+/* U[i][p] = sum_k Kz[i][k][h] t[k][p]   (trans: Kz[k][i][h]; Kz the 1-D table in zeta) */
+#define q_keep_z(N_, G_, H_, K_, tr_, t_, U_) do { \
+    const size_t l_P = (size_t)(G_) * (H_); \
+    for (int l_i = 0; l_i < (N_); ++l_i) \
+        for (int l_g = 0; l_g < (G_); ++l_g) \
+            for (int l_h = 0; l_h < (H_); ++l_h) { \
+                const size_t l_p = (size_t)l_g * (H_) + l_h; \
+                lane_t l_acc = LZERO; \
+                for (int l_k = 0; l_k < (N_); ++l_k) \
+                    l_acc += (K_)[((size_t)((tr_) ? l_k * (N_) + l_i : l_i * (N_) + l_k)) * (H_) + l_h] \
+                             * (t_)[(size_t)l_k * l_P + l_p]; \
+                (U_)[(size_t)l_i * l_P + l_p] = l_acc; \
+            } } while (0)
 
 /* sum_p W[p] f[p] g[p] */
 #define q_ss(P_, W_, f_, g_) ({ lane_t l_acc = LZERO; \
@@ -214,19 +229,21 @@ static inline lane_t lane_powi(lane_t x, int n)
             } \
         } } while (0)
 
-/* M[(r,s)][(r',s')] += c sum_h X[r][r'][h] Z_h[s][s'] (contract.h: q_kronz) */
+/* M[(r,s)][(r',s')] += c sum_h X[r][r'][h] Z_h[s][s'] (contract.h: q_kronz; with a, b the
+ * terms are (c X[r][r'][h]) (a[s][h] b[s'][h]), summed in the order of h) */
 #define q_kronz(Nx_, Ny_, H_, c_, X_, a_, b_, Z_, zt_, sym_, M_, ld_) do { \
     lane_t l_xa[(H_) > 0 ? (H_) : 1]; \
     for (int l_r = 0; l_r < (Nx_); ++l_r) \
         for (int l_rr = (sym_) ? l_r : 0; l_rr < (Nx_); ++l_rr) { \
             const lane_t *l_x = (X_) + ((size_t)l_r * (Nx_) + l_rr) * (H_); \
+            if (a_) \
+                for (int l_h = 0; l_h < (H_); ++l_h) l_xa[l_h] = (c_) * l_x[l_h]; \
             for (int l_s = 0; l_s < (Ny_); ++l_s) { \
-                if (a_) \
-                    for (int l_h = 0; l_h < (H_); ++l_h) l_xa[l_h] = (c_) * l_x[l_h] * (a_)[(size_t)l_s * (H_) + l_h]; \
                 for (int l_ss = 0; l_ss < (Ny_); ++l_ss) { \
                     lane_t l_acc = LZERO; \
                     if (a_) { \
-                        for (int l_h = 0; l_h < (H_); ++l_h) l_acc += l_xa[l_h] * (b_)[(size_t)l_ss * (H_) + l_h]; \
+                        for (int l_h = 0; l_h < (H_); ++l_h) \
+                            l_acc += l_xa[l_h] * ((a_)[(size_t)l_s * (H_) + l_h] * (b_)[(size_t)l_ss * (H_) + l_h]); \
                     } else { \
                         const size_t l_z = (size_t)((zt_) ? l_ss * (Ny_) + l_s : l_s * (Ny_) + l_ss) * (H_); \
                         for (int l_h = 0; l_h < (H_); ++l_h) l_acc += l_x[l_h] * (Z_)[l_z + l_h]; \
@@ -238,19 +255,21 @@ static inline lane_t lane_powi(lane_t x, int n)
             } \
         } } while (0)
 
-/* M[(r,s)][(r',s')] += c sum_g Y_g[r][r'] X[s][s'][g] (contract.h: q_kronx) */
+/* M[(r,s)][(r',s')] += c sum_g Y_g[r][r'] X[s][s'][g] (contract.h: q_kronx; with a, b the
+ * terms are (c X[s][s'][g]) (a[r][g] b[r'][g]), summed in the order of g) */
 #define q_kronx(Nx_, Ny_, G_, c_, X_, a_, b_, Y_, yt_, sym_, M_, ld_) do { \
     lane_t l_xs[(G_) > 0 ? (G_) : 1]; \
     for (int l_s = 0; l_s < (Ny_); ++l_s) \
         for (int l_ss = (sym_) ? l_s : 0; l_ss < (Ny_); ++l_ss) { \
             const lane_t *l_x = (X_) + ((size_t)l_s * (Ny_) + l_ss) * (G_); \
+            if (a_) \
+                for (int l_g = 0; l_g < (G_); ++l_g) l_xs[l_g] = (c_) * l_x[l_g]; \
             for (int l_r = 0; l_r < (Nx_); ++l_r) { \
-                if (a_) \
-                    for (int l_g = 0; l_g < (G_); ++l_g) l_xs[l_g] = (c_) * l_x[l_g] * (a_)[(size_t)l_r * (G_) + l_g]; \
                 for (int l_rr = 0; l_rr < (Nx_); ++l_rr) { \
                     lane_t l_acc = LZERO; \
                     if (a_) { \
-                        for (int l_g = 0; l_g < (G_); ++l_g) l_acc += l_xs[l_g] * (b_)[(size_t)l_rr * (G_) + l_g]; \
+                        for (int l_g = 0; l_g < (G_); ++l_g) \
+                            l_acc += l_xs[l_g] * ((a_)[(size_t)l_r * (G_) + l_g] * (b_)[(size_t)l_rr * (G_) + l_g]); \
                     } else { \
                         const size_t l_y = (size_t)((yt_) ? l_rr * (Nx_) + l_r : l_r * (Nx_) + l_rr) * (G_); \
                         for (int l_g = 0; l_g < (G_); ++l_g) l_acc += l_x[l_g] * (Y_)[l_y + l_g]; \

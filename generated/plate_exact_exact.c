@@ -383,7 +383,7 @@ static void quadrature_free_mass_forces(const plate_exact_model *s, const double
     const double *tW = s->tab[2]; (void)tW;
     const double *tf3_mono_gemv_q = s->tab[3]; (void)tf3_mono_gemv_q;
     const double *tx_psi = s->tab[0]; (void)tx_psi;
-    const double *tzP_HY = s->tab[1]; (void)tzP_HY;
+    const double *tz_HY = s->tab[1]; (void)tz_HY;
     double *xc_q_tx_psi = w; w += NY * P;
     double *k_HY_0_q = w; w += NY * P;
     double *xc_qd_tx_psi = w; w += NY * P;
@@ -396,9 +396,9 @@ static void quadrature_free_mass_forces(const plate_exact_model *s, const double
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
@@ -438,7 +438,8 @@ static void quadrature_free_jacobian(const plate_exact_model *s, const double *q
     const double *tW = s->tab[2]; (void)tW;
     const double *tf3_mono_gemv_q = s->tab[3]; (void)tf3_mono_gemv_q;
     const double *tx_psi = s->tab[0]; (void)tx_psi;
-    const double *tzP_HY = s->tab[1]; (void)tzP_HY;
+    const double *tzP_HY = s->tab[4]; (void)tzP_HY;
+    const double *tz_HY = s->tab[1]; (void)tz_HY;
     double *xc_q_tx_psi = w; w += NY * P;
     double *k_HY_0_q = w; w += NY * P;
     double *xc_qdd_tx_psi = w; w += NY * P;
@@ -456,13 +457,13 @@ static void quadrature_free_jacobian(const plate_exact_model *s, const double *q
     double *qs_fw = w; w += NQX * NQZ;
     double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qdd, xc_qdd_tx_psi);
     q_field(NY, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
-    q_keep(NY, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
     memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
@@ -506,7 +507,7 @@ static void quadrature_prescribed_mass_forces(const plate_exact_model *s, const 
     const double *tW = s->tab[2]; (void)tW;
     const double *tf3_mono_gemv_q = s->tab[3]; (void)tf3_mono_gemv_q;
     const double *tx_psi = s->tab[0]; (void)tx_psi;
-    const double *tzP_HY = s->tab[1]; (void)tzP_HY;
+    const double *tz_HY = s->tab[1]; (void)tz_HY;
     double *xc_q_tx_psi = w; w += NY * P;
     double *k_HY_0_q = w; w += NY * P;
     double *xc_qd_tx_psi = w; w += NY * P;
@@ -519,9 +520,9 @@ static void quadrature_prescribed_mass_forces(const plate_exact_model *s, const 
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
@@ -573,7 +574,8 @@ static void quadrature_prescribed_jacobian(const plate_exact_model *s, const dou
     const double *tW = s->tab[2]; (void)tW;
     const double *tf3_mono_gemv_q = s->tab[3]; (void)tf3_mono_gemv_q;
     const double *tx_psi = s->tab[0]; (void)tx_psi;
-    const double *tzP_HY = s->tab[1]; (void)tzP_HY;
+    const double *tzP_HY = s->tab[4]; (void)tzP_HY;
+    const double *tz_HY = s->tab[1]; (void)tz_HY;
     double *xc_q_tx_psi = w; w += NY * P;
     double *k_HY_0_q = w; w += NY * P;
     double *xc_qdd_tx_psi = w; w += NY * P;
@@ -585,13 +587,13 @@ static void quadrature_prescribed_jacobian(const plate_exact_model *s, const dou
     double *qs_fw = w; w += NQX * NQZ;
     double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qdd, xc_qdd_tx_psi);
     q_field(NY, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
-    q_keep(NY, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
     memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
@@ -625,13 +627,13 @@ static double quadrature_kinetic_energy(const plate_exact_model *s, const double
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
     const double *tx_psi = s->tab[0]; (void)tx_psi;
-    const double *tzP_HY = s->tab[1]; (void)tzP_HY;
+    const double *tz_HY = s->tab[1]; (void)tz_HY;
     double *xc_q_tx_psi = w; w += NY * P;
     double *k_HY_0_q = w; w += NY * P;
     double *xc_qd_tx_psi = w; w += NY * P;
     double *c_k_HY_0_q_qd = w; w += P;
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_q, c_k_HY_0_q_qd);
 
@@ -654,11 +656,11 @@ static double quadrature_strain_energy(const plate_exact_model *s, const double 
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
     const int P = NQX * NQZ;
     (void)P;
-    const double *tf4_mono_bil_q_q = s->tab[4]; (void)tf4_mono_bil_q_q;
+    const double *tf5_mono_bil_q_q = s->tab[5]; (void)tf5_mono_bil_q_q;
 
     double E = 0.0;
     /* fused: 1 * [(D*b/(2*a**3)) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (-D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/(2*b**3)) psi_yy_psi_yy][q,q] */
-    E += (1.0) * bilinear(J, tf4_mono_bil_q_q, q, q);
+    E += (1.0) * bilinear(J, tf5_mono_bil_q_q, q, q);
 
     return E;
 }

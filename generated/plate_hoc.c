@@ -823,11 +823,11 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
     const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
     const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
     const double *tf9_mono_mat = s->tab[9]; (void)tf9_mono_mat;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_HY = s->tab[6]; (void)tz_HY;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += NX * P;
     double *k_HX_0_q = w; w += NX * P;
@@ -850,18 +850,18 @@ static void quadrature_free_mass_forces(const plate_model *s, const double *q, c
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
@@ -937,12 +937,14 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
     const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
     const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
     const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
-    const double *tf13_Omega_gemv_q = s->tab[13]; (void)tf13_Omega_gemv_q;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *tf15_Omega_gemv_q = s->tab[15]; (void)tf15_Omega_gemv_q;
+    const double *txP_HX = s->tab[13]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
+    const double *tzP_HY = s->tab[14]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_HY = s->tab[6]; (void)tz_HY;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += NX * P;
     double *k_HX_0_q = w; w += NX * P;
@@ -975,27 +977,27 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
     double *qs_fw = w; w += NQX * NQZ;
     double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qdd, zc_qdd_tz_psi);
     q_field(NX, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
     q_field(NX, P, txP_psi, zc_qdd_tz_psi, f_qdd_txP_psi_tz_psi);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qdd, c_k_HX_0_qdd_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qdd, xc_qdd_tx_psi);
     q_field(NY, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
-    q_keep(NY, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)(J + 1) * (size_t)J);
     memset(Jv, 0, sizeof(double) * (size_t)(J + 1) * (size_t)(J + 1));
@@ -1009,7 +1011,7 @@ static void quadrature_free_jacobian(const plate_model *s, const double *q, cons
     /* fused: 1 * [(2*a*b*h*rho) psi_psi + (-2*R*b*h*rho) one_HX + (-2*a*b*h*rho) xi_HX][q,qd] */
     dr0_dOmega += (1.0) * bilinear(J, tf10_Omega_bil_q_qd, q, qd);
     /* fused: Omega * [(-2*a*b*h*rho) psi_psi + (2*R*b*h*rho) one_HX + (2*a*b*h*rho) xi_HX][q] */
-    gemv_add(J, Omega, tf13_Omega_gemv_q, q, drm_dOmega);
+    gemv_add(J, Omega, tf15_Omega_gemv_q, q, drm_dOmega);
     /* fused: Omega*Omega * [(-a*b*h*rho) psi_psi + (R*b*h*rho) one_HX + (a*b*h*rho) xi_HX][mat] */
     mat_add(J, Omega*Omega, tf11_OmegaOmega_gemv_q, 0, Jq + J, J);
     /* fused: 1 * [(D*b/a**3) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (D*mu/(a*b)) psi_xx_psi_yy^T + (-2*D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/b**3) psi_yy_psi_yy][mat] */
@@ -1115,11 +1117,11 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
     const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
     const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
     const double *tf9_mono_mat = s->tab[9]; (void)tf9_mono_mat;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_HY = s->tab[6]; (void)tz_HY;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += NX * P;
     double *k_HX_0_q = w; w += NX * P;
@@ -1142,18 +1144,18 @@ static void quadrature_prescribed_mass_forces(const plate_model *s, const double
     double *Rm = w; w += J;
     memset(Rm, 0, sizeof(double) * (size_t)(J));
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(double) * (size_t)J * (size_t)J);
@@ -1208,8 +1210,8 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
     const double *tf10_Omega_bil_q_qd = s->tab[10]; (void)tf10_Omega_bil_q_qd;
     const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
     const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
@@ -1226,11 +1228,11 @@ static double quadrature_hub_torque(const plate_model *s, const double *q, const
     double *qs_fw = w; w += NQX * NQZ;
     double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
 
@@ -1276,11 +1278,13 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
     const double *tW = s->tab[2]; (void)tW;
     const double *tf11_OmegaOmega_gemv_q = s->tab[11]; (void)tf11_OmegaOmega_gemv_q;
     const double *tf12_mono_gemv_q = s->tab[12]; (void)tf12_mono_gemv_q;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
+    const double *txP_HX = s->tab[13]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
+    const double *tzP_HY = s->tab[14]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_HY = s->tab[6]; (void)tz_HY;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += NX * P;
     double *k_HX_0_q = w; w += NX * P;
@@ -1304,24 +1308,24 @@ static void quadrature_prescribed_jacobian(const plate_model *s, const double *q
     double *qs_fw = w; w += NQX * NQZ;
     double *qs_tmp = w; w += (NX * NX * NQZ > NY * NY * NQX ? NX * NX * NQZ : NY * NY * NQX) + J;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qdd, zc_qdd_tz_psi);
     q_field(NX, P, zc_qdd_tz_psi, k_HX_0_q, c_k_HX_0_q_qdd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
-    q_keep(NX, P, txP_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qdd_tz_psi, k_HX_0_qdd);
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qdd, xc_qdd_tx_psi);
     q_field(NY, P, xc_qdd_tx_psi, k_HY_0_q, c_k_HY_0_q_qdd);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
-    q_keep(NY, P, tzP_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qdd_tx_psi, k_HY_0_qdd);
 
     memset(Jq, 0, sizeof(double) * (size_t)J * (size_t)J);
     memset(Jqd, 0, sizeof(double) * (size_t)J * (size_t)J);
@@ -1388,13 +1392,13 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
     const int P = NQX * NQZ;
     (void)P;
     const double *tW = s->tab[2]; (void)tW;
-    const double *tf14_mono_bil_qd_qd = s->tab[14]; (void)tf14_mono_bil_qd_qd;
-    const double *tf15_OmegaOmega_bil_q_q = s->tab[15]; (void)tf15_OmegaOmega_bil_q_q;
+    const double *tf16_mono_bil_qd_qd = s->tab[16]; (void)tf16_mono_bil_qd_qd;
+    const double *tf17_OmegaOmega_bil_q_q = s->tab[17]; (void)tf17_OmegaOmega_bil_q_q;
     const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
+    const double *tz_HY = s->tab[6]; (void)tz_HY;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
@@ -1409,23 +1413,23 @@ static double quadrature_kinetic_energy(const plate_model *s, const double *q, c
     double *c_k_HY_0_q_qd = w; w += P;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_q, c_k_HY_0_q_qd);
 
     double E = 0.0;
     /* fused: 1 * [(a*b*h*rho/2) psi_psi][qd,qd] */
-    E += (1.0) * bilinear(J, tf14_mono_bil_qd_qd, qd, qd);
+    E += (1.0) * bilinear(J, tf16_mono_bil_qd_qd, qd, qd);
     /* fused: Omega * [(-R*a*b*h*rho) one_psi + (-a**2*b*h*rho) xi_psi][qd] */
     E += (Omega) * dot(J, tf8_mono_vec, qd);
     /* fused: Omega*Omega * [(a*b*h*rho/2) psi_psi + (-R*b*h*rho/2) one_HX + (-a*b*h*rho/2) xi_HX][q,q] */
-    E += (Omega*Omega) * bilinear(J, tf15_OmegaOmega_bil_q_q, q, q);
+    E += (Omega*Omega) * bilinear(J, tf17_OmegaOmega_bil_q_q, q, q);
     /* hub_inertia: J_oh*Omega**2/2 * 1[] */
     E += (1.0/2.0)*J_oh*pow(Omega, 2);
     /* rigid_body_inertia: Omega**2*a*b*h*rho*(3*R**2 + 3*R*a + a**2)/6 * 1[] */
@@ -1454,11 +1458,11 @@ static double quadrature_strain_energy(const plate_model *s, const double *q)
     (void)w; (void)a; (void)b; (void)h; (void)rho; (void)D; (void)mu; (void)R; (void)J_oh;
     const int P = NQX * NQZ;
     (void)P;
-    const double *tf16_mono_bil_q_q = s->tab[16]; (void)tf16_mono_bil_q_q;
+    const double *tf18_mono_bil_q_q = s->tab[18]; (void)tf18_mono_bil_q_q;
 
     double E = 0.0;
     /* fused: 1 * [(D*b/(2*a**3)) psi_xx_psi_xx + (D*mu/(a*b)) psi_xx_psi_yy + (-D*(mu - 1)/(a*b)) psi_xy_psi_xy + (D*a/(2*b**3)) psi_yy_psi_yy][q,q] */
-    E += (1.0) * bilinear(J, tf16_mono_bil_q_q, q, q);
+    E += (1.0) * bilinear(J, tf18_mono_bil_q_q, q, q);
 
     return E;
 }
@@ -1476,8 +1480,8 @@ static double quadrature_hub_momentum(const plate_model *s, const double *q, con
     const double *tW = s->tab[2]; (void)tW;
     const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
     const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     double *zc_q_tz_psi = w; w += NX * P;
     double *f_q_txP_psi_tz_psi = w; w += P;
@@ -1488,7 +1492,7 @@ static double quadrature_hub_momentum(const plate_model *s, const double *q, con
     double *c_k_HX_0_q_q = w; w += P;
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_q, c_k_HX_0_q_qd);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);

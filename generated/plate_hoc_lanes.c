@@ -61,11 +61,11 @@ void plate_hoc_lanes_free_mass_forces(const plate_model *s, double *work_, const
     const double *tf7_mono_bil_q_q = s->tab[7]; (void)tf7_mono_bil_q_q;
     const double *tf8_mono_vec = s->tab[8]; (void)tf8_mono_vec;
     const double *tf9_mono_mat = s->tab[9]; (void)tf9_mono_mat;
-    const double *txP_HX = s->tab[1]; (void)txP_HX;
     const double *txP_psi = s->tab[3]; (void)txP_psi;
+    const double *tx_HX = s->tab[1]; (void)tx_HX;
     const double *tx_psi = s->tab[4]; (void)tx_psi;
-    const double *tzP_HY = s->tab[6]; (void)tzP_HY;
     const double *tzP_psi = s->tab[5]; (void)tzP_psi;
+    const double *tz_HY = s->tab[6]; (void)tz_HY;
     const double *tz_psi = s->tab[0]; (void)tz_psi;
     lane_t *zc_q_tz_psi = w; w += NX * P;
     lane_t *k_HX_0_q = w; w += NX * P;
@@ -88,18 +88,18 @@ void plate_hoc_lanes_free_mass_forces(const plate_model *s, double *work_, const
     lane_t *Rm = w; w += J;
     memset(Rm, 0, sizeof(lane_t) * (size_t)(J));
     q_zc(NX, NY, NQX, NQZ, tz_psi, q, zc_q_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_q_tz_psi, k_HX_0_q);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_q_tz_psi, k_HX_0_q);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_q, c_k_HX_0_q_q);
     q_field(NX, P, txP_psi, zc_q_tz_psi, f_q_txP_psi_tz_psi);
     q_xc(NX, NY, NQX, NQZ, tx_psi, q, xc_q_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_q_tx_psi, k_HY_0_q);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_q_tx_psi, k_HY_0_q);
     q_zc(NX, NY, NQX, NQZ, tz_psi, qd, zc_qd_tz_psi);
-    q_keep(NX, P, txP_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
+    q_keep_x(NX, NQX, NQZ, tx_HX, 0, zc_qd_tz_psi, k_HX_0_qd);
     q_field(NX, P, zc_qd_tz_psi, k_HX_0_qd, c_k_HX_0_qd_qd);
     q_field(NX, P, zc_q_tz_psi, k_HX_0_qd, c_k_HX_0_qd_q);
     q_field(NX, P, txP_psi, zc_qd_tz_psi, f_qd_txP_psi_tz_psi);
     q_xc(NX, NY, NQX, NQZ, tx_psi, qd, xc_qd_tx_psi);
-    q_keep(NY, P, tzP_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
+    q_keep_z(NY, NQX, NQZ, tz_HY, 0, xc_qd_tx_psi, k_HY_0_qd);
     q_field(NY, P, xc_qd_tx_psi, k_HY_0_qd, c_k_HY_0_qd_qd);
 
     memset(M, 0, sizeof(lane_t) * (size_t)(J + 1) * (size_t)(J + 1));
