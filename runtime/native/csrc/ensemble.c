@@ -554,18 +554,7 @@ static void on_result(ensemble_ctx *e, lanes_state *s, int l, int r)
             take_next(e, s, l);
             return;
         }
-        const double *y0 = L->y, *f0 = L->k[0];
-        double d0 = 0.0, d1 = 0.0;
-        for (int i = 0; i < ne; i++) {
-            const double sk = err_scale(atol, rtol, y0[i], 0.0);
-            d0 += (y0[i] / sk) * (y0[i] / sk);
-            d1 += (f0[i] / sk) * (f0[i] / sk);
-        }
-        d0 = sqrt(d0 / ne);
-        d1 = sqrt(d1 / ne);
-        const double h = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
-        L->hinit = fmin(h, fmin(hmax, t_end - L->t));
-        L->d1 = d1;
+        L->hinit = fmin(starting_step_h0(ne, atol, rtol, L->y, L->k[0], &L->d1), fmin(hmax, t_end - L->t));
         L->attempt = 0;
         euler_trial(e, s, l);
         return;
@@ -577,16 +566,8 @@ static void on_result(ensemble_ctx *e, lanes_state *s, int l, int r)
             euler_trial(e, s, l);
             return;
         }
-        const double h = L->hinit;
-        double d2 = 0.0;
-        for (int i = 0; i < ne; i++) {
-            const double ei = (L->k[1][i] - L->k[0][i]) / err_scale(atol, rtol, L->y[i], 0.0);
-            d2 += ei * ei;
-        }
-        d2 = sqrt(d2 / ne) / h;
-        const double der12 = fmax(L->d1, d2);
-        const double h1 = (der12 <= 1e-15) ? fmax(1e-6, h * 1e-3) : pow(0.01 / der12, 1.0 / m->iord);
-        L->h = fmin(fmin(fmin(100.0 * h, h1), fmin(hmax, t_end - L->t)), hmax);
+        const double h1 = starting_step_h1(m, ne, atol, rtol, L->y, L->k[0], L->k[1], L->hinit, L->d1);
+        L->h = fmin(fmin(h1, fmin(hmax, t_end - L->t)), hmax);
         begin_step(e, s, l);
         return;
     }

@@ -462,6 +462,41 @@ static void dense_eval(int n, int n_dense, double theta, const double *y,
     }
 }
 
+/* The two halves of the starting step below, shared with the ensemble driver
+ * (ensemble.c), which runs them for each lane between its evaluations.
+ * h0 = 0.01 ||y0|| / ||f0|| (1e-6 if either is tiny); *d1 = ||f0||. */
+static double starting_step_h0(int ne, double atol, double rtol, const double *y0, const double *f0,
+                               double *d1)
+{
+    double d0 = 0.0, s1 = 0.0;
+    for (int i = 0; i < ne; i++) {
+        const double sk = err_scale(atol, rtol, y0[i], 0.0);
+        d0 += (y0[i] / sk) * (y0[i] / sk);
+        s1 += (f0[i] / sk) * (f0[i] / sk);
+    }
+    d0 = sqrt(d0 / ne);
+    *d1 = sqrt(s1 / ne);
+    return (d0 < 1e-5 || *d1 < 1e-5) ? 1e-6 : 0.01 * d0 / *d1;
+}
+
+/* min(100 h, h1) from the Euler trial f1 = f(t0 + h, y0 + h f0): ||y''|| ~ ||f1 - f0|| / h,
+ * h1 = (0.01 / max(||f0||, ||y''||))^(1/iord). */
+static double starting_step_h1(const rk_method *m, int ne, double atol, double rtol, const double *y0,
+                               const double *f0, const double *f1, double h, double d1)
+{
+    double d2 = 0.0;
+    for (int i = 0; i < ne; i++) {
+        const double e = (f1[i] - f0[i]) / err_scale(atol, rtol, y0[i], 0.0);
+        d2 += e * e;
+    }
+    d2 = sqrt(d2 / ne) / h;
+
+    const double der12 = fmax(d1, d2);
+    const double h1 = (der12 <= 1e-15) ? fmax(1e-6, h * 1e-3)
+                                       : pow(0.01 / der12, 1.0 / m->iord);
+    return fmin(100.0 * h, h1);
+}
+
 /* Starting step size [HNW II.4, "Starting Step Size"], with the RMS norm of
  * (4.11) and sk = atol + rtol |y0|:
  *   h0 = 0.01 ||y0|| / ||f0||  (1e-6 if either is tiny),
@@ -475,16 +510,8 @@ static double initial_step(const rk_method *m, rhs_caller *rc, int ne, double t0
                            double rtol, double atol, double *y1, double *f1)
 {
     const int n = rc->n;
-    double d0 = 0.0, d1 = 0.0;
-    for (int i = 0; i < ne; i++) {
-        const double sk = err_scale(atol, rtol, y0[i], 0.0);
-        d0 += (y0[i] / sk) * (y0[i] / sk);
-        d1 += (f0[i] / sk) * (f0[i] / sk);
-    }
-    d0 = sqrt(d0 / ne);
-    d1 = sqrt(d1 / ne);
-    double h = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
-    h = fmin(h, hmax);
+    double d1;
+    double h = fmin(starting_step_h0(ne, atol, rtol, y0, f0, &d1), hmax);
 
     int r = EV_NONFINITE;
     for (int attempt = 0; attempt < 8; attempt++) {
@@ -500,17 +527,7 @@ static double initial_step(const rk_method *m, rhs_caller *rc, int ne, double t0
     if (r != EV_OK)
         return h;   /* let the step size control deal with it */
 
-    double d2 = 0.0;
-    for (int i = 0; i < ne; i++) {
-        const double e = (f1[i] - f0[i]) / err_scale(atol, rtol, y0[i], 0.0);
-        d2 += e * e;
-    }
-    d2 = sqrt(d2 / ne) / h;
-
-    const double der12 = fmax(d1, d2);
-    const double h1 = (der12 <= 1e-15) ? fmax(1e-6, h * 1e-3)
-                                       : pow(0.01 / der12, 1.0 / m->iord);
-    return fmin(fmin(100.0 * h, h1), hmax);
+    return fmin(starting_step_h1(m, ne, atol, rtol, y0, f0, f1, h, d1), hmax);
 }
 
 static int valid_input(ode_rhs f, int n, double t0, const double *y,
