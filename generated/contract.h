@@ -203,11 +203,69 @@ static inline void pair_sm_add(int P, int J, double c, const double *norm, const
 #include <stddef.h>
 #include <string.h>
 
-/* tP[r][p] = sum_s v[r*Ny + s] b[s][h]   (b: Ny x H) */
+/* Four doubles as one vector (GCC/Clang vector extension; loads and stores through
+ * memcpy, so unaligned).  Each lane is an independent IEEE sum: x * z then +, in the
+ * written order, exactly as the scalar loops (no contraction: -std=c99). */
+typedef double q_v4 __attribute__((vector_size(32)));
+static inline q_v4 q_ld4(const double *p) { q_v4 v; memcpy(&v, p, sizeof v); return v; }
+static inline void q_st4(double *p, q_v4 v) { memcpy(p, &v, sizeof v); }
+/* the first min(n, 4) lanes of v to p (none when n <= 0) */
+static inline void q_stn(double *p, q_v4 v, int n)
+{
+    if (n >= 4) { q_st4(p, v); return; }
+    if (n > 0) p[0] = v[0];
+    if (n > 1) p[1] = v[1];
+    if (n > 2) p[2] = v[2];
+}
+
+/* ya[h] = sum_g xa[g] f[g][h] and yb[h] = sum_g xb[g] f[g][h], h < H (rows of H), all h
+ * at once as q_xz_rows (accumulators in registers, each sum in the order of g). */
+static inline void q_vb_rows(int G, int H, const double *xa, const double *xb, const double *f,
+                             double *ya, double *yb)
+{
+    int h = 0;
+    for (; h + 8 <= H; h += 8) {
+        q_v4 a0 = {0.0, 0.0, 0.0, 0.0}, a1 = a0, b0 = a0, b1 = a0;
+        for (int g = 0; g < G; ++g) {
+            const size_t o = (size_t)g * H + h;
+            const q_v4 f0 = q_ld4(f + o), f1 = q_ld4(f + o + 4);
+            a0 += xa[g] * f0; a1 += xa[g] * f1; b0 += xb[g] * f0; b1 += xb[g] * f1;
+        }
+        q_st4(ya + h, a0); q_st4(ya + h + 4, a1); q_st4(yb + h, b0); q_st4(yb + h + 4, b1);
+    }
+    if (h + 4 <= H) {
+        q_v4 a0 = {0.0, 0.0, 0.0, 0.0}, b0 = a0;
+        for (int g = 0; g < G; ++g) {
+            const q_v4 f0 = q_ld4(f + (size_t)g * H + h);
+            a0 += xa[g] * f0; b0 += xb[g] * f0;
+        }
+        q_st4(ya + h, a0); q_st4(yb + h, b0);
+        h += 4;
+    }
+    for (; h < H; ++h) {
+        double a0 = 0.0, b0 = 0.0;
+        for (int g = 0; g < G; ++g) {
+            const double fv = f[(size_t)g * H + h];
+            a0 += xa[g] * fv; b0 += xb[g] * fv;
+        }
+        ya[h] = a0; yb[h] = b0;
+    }
+}
+
+/* tP[r][p] = sum_s v[r*Ny + s] b[s][h]   (b: Ny x H); each sum in the order of s */
 static inline void q_zc(int Nx, int Ny, int G, int H, const double *b, const double *v, double *tP)
 {
     const size_t P = (size_t)G * H;
-    for (int r = 0; r < Nx; ++r) {
+    int r = 0;
+    if (H >= 8) {    /* two r at a time, all h at once (q_vb_rows: the same products v b) */
+        for (; r + 2 <= Nx; r += 2) {
+            double *t = tP + (size_t)r * P, *t1 = t + P;
+            q_vb_rows(Ny, H, v + r * Ny, v + (r + 1) * Ny, b, t, t1);
+            for (int g = 1; g < G; ++g)
+                for (int h = 0; h < H; ++h) { t[(size_t)g * H + h] = t[h]; t1[(size_t)g * H + h] = t1[h]; }
+        }
+    }
+    for (; r < Nx; ++r) {
         double *t = tP + (size_t)r * P;
         for (int h = 0; h < H; ++h) t[h] = 0.0;
         for (int s = 0; s < Ny; ++s) {
@@ -369,6 +427,48 @@ static inline void q_transpose(int n, int m, const double *a, double *aT)
         for (int k = 0; k < m; ++k) aT[(size_t)k * n + i] = a[(size_t)i * m + k];
 }
 
+/* xa[h] = sum_g wu[g][h] ua[g][h] and xb[h] = sum_g wu[g][h] ub[g][h], h < H (rows of
+ * H, contiguous), for all h at once: chunks of eight and four with the accumulators in
+ * registers over the sweep, the last H % 4 as scalars; each sum in the order of g. */
+static inline void q_xz_rows(int G, int H, const double *wu, const double *ua, const double *ub,
+                             double *xa, double *xb)
+{
+    int h = 0;
+    for (; h + 8 <= H; h += 8) {
+        q_v4 a0 = {0.0, 0.0, 0.0, 0.0}, a1 = a0, b0 = a0, b1 = a0;
+        for (int g = 0; g < G; ++g) {
+            const size_t o = (size_t)g * H + h;
+            const q_v4 w0 = q_ld4(wu + o), w1 = q_ld4(wu + o + 4);
+            a0 += w0 * q_ld4(ua + o); a1 += w1 * q_ld4(ua + o + 4);
+            b0 += w0 * q_ld4(ub + o); b1 += w1 * q_ld4(ub + o + 4);
+        }
+        q_st4(xa + h, a0); q_st4(xa + h + 4, a1); q_st4(xb + h, b0); q_st4(xb + h + 4, b1);
+    }
+    if (h + 4 <= H) {
+        q_v4 a0 = {0.0, 0.0, 0.0, 0.0}, b0 = a0;
+        for (int g = 0; g < G; ++g) {
+            const size_t o = (size_t)g * H + h;
+            const q_v4 w0 = q_ld4(wu + o);
+            a0 += w0 * q_ld4(ua + o); b0 += w0 * q_ld4(ub + o);
+        }
+        q_st4(xa + h, a0); q_st4(xb + h, b0);
+        h += 4;
+    }
+    if (h < H) {
+        double a0 = 0.0, a1 = 0.0, a2 = 0.0, b0 = 0.0, b1 = 0.0, b2 = 0.0;
+        const int n = H - h;
+        for (int g = 0; g < G; ++g) {
+            const size_t o = (size_t)g * H + h;
+            a0 += wu[o] * ua[o]; b0 += wu[o] * ub[o];
+            if (n > 1) { a1 += wu[o + 1] * ua[o + 1]; b1 += wu[o + 1] * ub[o + 1]; }
+            if (n > 2) { a2 += wu[o + 2] * ua[o + 2]; b2 += wu[o + 2] * ub[o + 2]; }
+        }
+        xa[h] = a0; xb[h] = b0;
+        if (n > 1) { xa[h + 1] = a1; xb[h + 1] = b1; }
+        if (n > 2) { xa[h + 2] = a2; xb[h + 2] = b2; }
+    }
+}
+
 /* The sums over h (or g) of the pairings below run with the other index
  * innermost (all g, or all s, at once), so that independent sums proceed
  * side by side; each sum keeps its own order (h = 0, 1, ...). */
@@ -380,13 +480,21 @@ static inline void q_vz(int Nx, int Ny, int G, int H, double c, const double *fw
     const size_t P = (size_t)G * H;
     double aT[Ny * H > 0 ? Ny * H : 1], acc[Nx * Ny > 0 ? Nx * Ny : 1];
     q_transpose(Ny, H, a, aT);
-    for (int r = 0; r < Nx; ++r) {
-        double *y = tmp + (size_t)r * H;
-        const double *u = U + (size_t)r * P;
-        for (int h = 0; h < H; ++h) y[h] = 0.0;
-        for (int g = 0; g < G; ++g)
-            for (int h = 0; h < H; ++h) y[h] += fw[(size_t)g * H + h] * u[(size_t)g * H + h];
-    }
+    if (H >= 8) {    /* two r at a time, all h at once (q_xz_rows: the same products fw u) */
+        double yt[H];
+        int r = 0;
+        for (; r + 2 <= Nx; r += 2)
+            q_xz_rows(G, H, fw, U + (size_t)r * P, U + (size_t)(r + 1) * P, tmp + (size_t)r * H,
+                      tmp + (size_t)(r + 1) * H);
+        if (r < Nx) q_xz_rows(G, H, fw, U + (size_t)r * P, U + (size_t)r * P, tmp + (size_t)r * H, yt);
+    } else
+        for (int r = 0; r < Nx; ++r) {
+            double *y = tmp + (size_t)r * H;
+            const double *u = U + (size_t)r * P;
+            for (int h = 0; h < H; ++h) y[h] = 0.0;
+            for (int g = 0; g < G; ++g)
+                for (int h = 0; h < H; ++h) y[h] += fw[(size_t)g * H + h] * u[(size_t)g * H + h];
+        }
     /* out[r][s] += c sum_h aT[h][s] y[r][h], all (r, s) at once */
     for (int k = 0; k < Nx * Ny; ++k) acc[k] = 0.0;
     for (int h = 0; h < H; ++h)
@@ -427,13 +535,21 @@ static inline void q_vb(int Nx, int Ny, int G, int H, double c, const double *fw
 {
     double aT[Ny * H > 0 ? Ny * H : 1], acc[Nx * Ny > 0 ? Nx * Ny : 1];
     q_transpose(Ny, H, az, aT);
-    for (int r = 0; r < Nx; ++r) {
-        double *y = tmp + (size_t)r * H;
-        const double *ar = ax + (size_t)r * G;
-        for (int h = 0; h < H; ++h) y[h] = 0.0;
-        for (int g = 0; g < G; ++g)
-            for (int h = 0; h < H; ++h) y[h] += ar[g] * fw[(size_t)g * H + h];
-    }
+    if (H >= 8) {    /* two r at a time, all h at once (q_vb_rows: the same products ax fw) */
+        double yt[H];
+        int r = 0;
+        for (; r + 2 <= Nx; r += 2)
+            q_vb_rows(G, H, ax + (size_t)r * G, ax + (size_t)(r + 1) * G, fw, tmp + (size_t)r * H,
+                      tmp + (size_t)(r + 1) * H);
+        if (r < Nx) q_vb_rows(G, H, ax + (size_t)r * G, ax + (size_t)r * G, fw, tmp + (size_t)r * H, yt);
+    } else
+        for (int r = 0; r < Nx; ++r) {
+            double *y = tmp + (size_t)r * H;
+            const double *ar = ax + (size_t)r * G;
+            for (int h = 0; h < H; ++h) y[h] = 0.0;
+            for (int g = 0; g < G; ++g)
+                for (int h = 0; h < H; ++h) y[h] += ar[g] * fw[(size_t)g * H + h];
+        }
     /* out[r][s] += c sum_h aT[h][s] y[r][h], all (r, s) at once */
     for (int k = 0; k < Nx * Ny; ++k) acc[k] = 0.0;
     for (int h = 0; h < H; ++h)
@@ -455,51 +571,149 @@ static inline void q_vd(int J, int P, double c, const double *fw, const double *
     }
 }
 
-/* X[i][k][h] = sum_g W[p] U1[i][p] U2[k][p]   (N x N x H; sym: U1 == U2, k >= i only) */
+/* X[i][k][h] = sum_g W[p] U1[i][p] U2[k][p]   (N x N x H; sym: U1 == U2, k >= i only).
+ * Each term (W U1) U2 (for H >= 8 with W U1 formed once per i, two k at a time:
+ * q_xz_rows, all h at once, accumulators in registers); each sum in the order of g. */
 static inline void q_xz(int N, int G, int H, const double *W, const double *U1, const double *U2,
                         int sym, double *X)
 {
     const size_t P = (size_t)G * H;
-    for (int i = 0; i < N; ++i) {
-        const double *u1 = U1 + (size_t)i * P;
-        for (int k = sym ? i : 0; k < N; ++k) {
-            const double *u2 = U2 + (size_t)k * P;
-            double *x = X + ((size_t)i * N + k) * H;
-            for (int h = 0; h < H; ++h) x[h] = 0.0;
-            for (int g = 0; g < G; ++g) {
-                const size_t o = (size_t)g * H;
-                for (int h = 0; h < H; ++h) x[h] += W[o + h] * u1[o + h] * u2[o + h];
+    if (H < 8) {    /* short rows: the plain loop is faster (each term (W U1) U2 as above) */
+        for (int i = 0; i < N; ++i) {
+            const double *u1 = U1 + (size_t)i * P;
+            for (int k = sym ? i : 0; k < N; ++k) {
+                const double *u2 = U2 + (size_t)k * P;
+                double *x = X + ((size_t)i * N + k) * H;
+                for (int h = 0; h < H; ++h) x[h] = 0.0;
+                for (int g = 0; g < G; ++g) {
+                    const size_t o = (size_t)g * H;
+                    for (int h = 0; h < H; ++h) x[h] += W[o + h] * u1[o + h] * u2[o + h];
+                }
             }
         }
+        return;
+    }
+    double wu[P > 0 ? P : 1], xt[H > 0 ? H : 1];
+    for (int i = 0; i < N; ++i) {
+        const double *u1 = U1 + (size_t)i * P;
+        for (size_t p = 0; p < P; ++p) wu[p] = W[p] * u1[p];
+        int k = sym ? i : 0;
+        for (; k + 2 <= N; k += 2)
+            q_xz_rows(G, H, wu, U2 + (size_t)k * P, U2 + (size_t)(k + 1) * P,
+                      X + ((size_t)i * N + k) * H, X + ((size_t)i * N + k + 1) * H);
+        if (k < N)    /* the last one alone: its pair computed into a scratch row */
+            q_xz_rows(G, H, wu, U2 + (size_t)k * P, U2 + (size_t)k * P, X + ((size_t)i * N + k) * H, xt);
+    }
+}
+
+/* tT[h][g] = t[g][h] for g < G, 0 for G <= g < Gp   (t: G x H; tT: H x Gp) */
+static inline void q_transpose_pad(int G, int H, int Gp, const double *t, double *tT)
+{
+    /* (the loop order only changes the speed: over g inside when the rows in g are the
+     * longer ones, measured faster at 19x15 and slower at 13x13) */
+    if (G > H)
+        for (int h = 0; h < H; ++h) {
+            double *d = tT + (size_t)h * Gp;
+            for (int g = 0; g < G; ++g) d[g] = t[(size_t)g * H + h];
+        }
+    else
+        for (int g = 0; g < G; ++g)
+            for (int h = 0; h < H; ++h) tT[(size_t)h * Gp + g] = t[(size_t)g * H + h];
+    for (int h = 0; h < H; ++h)
+        for (int g = G; g < Gp; ++g) tT[(size_t)h * Gp + g] = 0.0;
+}
+
+/* xa[g] = sum_h wu[h][g] ua[h][g] (and xb from ub when ub != NULL), g < G, for all g at
+ * once in chunks of eight (four at the end; leading dimension Gp, a multiple of 4), the
+ * accumulators in registers over the sweep, each sum in the order of h. */
+static inline void q_xx_rows(int G, int Gp, int H, const double *wu, const double *ua, const double *ub,
+                             double *xa, double *xb)
+{
+    int g = 0;
+    for (; g + 8 <= Gp; g += 8) {
+        q_v4 a0 = {0.0, 0.0, 0.0, 0.0}, a1 = a0, b0 = a0, b1 = a0;
+        if (ub)
+            for (int h = 0; h < H; ++h) {
+                const size_t o = (size_t)h * Gp + g;
+                const q_v4 w0 = q_ld4(wu + o), w1 = q_ld4(wu + o + 4);
+                a0 += w0 * q_ld4(ua + o); a1 += w1 * q_ld4(ua + o + 4);
+                b0 += w0 * q_ld4(ub + o); b1 += w1 * q_ld4(ub + o + 4);
+            }
+        else
+            for (int h = 0; h < H; ++h) {
+                const size_t o = (size_t)h * Gp + g;
+                a0 += q_ld4(wu + o) * q_ld4(ua + o); a1 += q_ld4(wu + o + 4) * q_ld4(ua + o + 4);
+            }
+        const int n = G - g;
+        q_stn(xa + g, a0, n); q_stn(xa + g + 4, a1, n - 4);
+        if (ub) { q_stn(xb + g, b0, n); q_stn(xb + g + 4, b1, n - 4); }
+    }
+    if (g < Gp) {
+        q_v4 a0 = {0.0, 0.0, 0.0, 0.0}, b0 = a0;
+        if (ub)
+            for (int h = 0; h < H; ++h) {
+                const size_t o = (size_t)h * Gp + g;
+                const q_v4 w0 = q_ld4(wu + o);
+                a0 += w0 * q_ld4(ua + o); b0 += w0 * q_ld4(ub + o);
+            }
+        else
+            for (int h = 0; h < H; ++h) {
+                const size_t o = (size_t)h * Gp + g;
+                a0 += q_ld4(wu + o) * q_ld4(ua + o);
+            }
+        q_stn(xa + g, a0, G - g);
+        if (ub) q_stn(xb + g, b0, G - g);
     }
 }
 
 /* X[i][k][g] = sum_h W[p] U1[i][p] U2[k][p]   (N x N x G; sym: U1 == U2, k >= i only).
- * W, U1, U2 are first copied h-major ([h][g]), so that the sums over h run for all g
- * at once over contiguous memory (as q_xz's over g); each sum in the order of h, each
- * term (W U1) U2 with W U1 formed once per i. */
+ * W, U1, U2 are first copied h-major ([h][g], padded with zeros to Gp = G rounded up to
+ * a multiple of 4), so that the sums over h run for all g at once over contiguous memory
+ * (as q_xz's over g), for H >= 8 two k at a time with the accumulators in registers
+ * (q_xx_rows); each sum in the order of h, each term (W U1) U2 with W U1 formed once per i. */
 static inline void q_xx(int N, int G, int H, const double *W, const double *U1, const double *U2,
                         int sym, double *X)
 {
     const size_t P = (size_t)G * H;
-    double WT[P > 0 ? P : 1], wu[P > 0 ? P : 1], T1[N * P > 0 ? N * P : 1], T2b[!sym && N * P > 0 ? N * P : 1];
-    double *T2 = sym ? T1 : T2b;
-    q_transpose(G, H, W, WT);
-    for (int i = 0; i < N; ++i) q_transpose(G, H, U1 + (size_t)i * P, T1 + (size_t)i * P);
-    if (!sym)
-        for (int i = 0; i < N; ++i) q_transpose(G, H, U2 + (size_t)i * P, T2 + (size_t)i * P);
-    for (int i = 0; i < N; ++i) {
-        const double *u1 = T1 + (size_t)i * P;
-        for (size_t p = 0; p < P; ++p) wu[p] = WT[p] * u1[p];
-        for (int k = sym ? i : 0; k < N; ++k) {
-            const double *u2 = T2 + (size_t)k * P;
-            double *x = X + ((size_t)i * N + k) * G;
-            for (int g = 0; g < G; ++g) x[g] = 0.0;
-            for (int h = 0; h < H; ++h) {
-                const size_t o = (size_t)h * G;
-                for (int g = 0; g < G; ++g) x[g] += wu[o + g] * u2[o + g];
+    if (H < 8) {    /* short sums (3x3, 3x4 grids): the plain loop, as fast there */
+        double WT[P > 0 ? P : 1], wu[P > 0 ? P : 1], T1[N * P > 0 ? N * P : 1], T2b[!sym && N * P > 0 ? N * P : 1];
+        double *T2 = sym ? T1 : T2b;
+        q_transpose(G, H, W, WT);
+        for (int i = 0; i < N; ++i) q_transpose(G, H, U1 + (size_t)i * P, T1 + (size_t)i * P);
+        if (!sym)
+            for (int i = 0; i < N; ++i) q_transpose(G, H, U2 + (size_t)i * P, T2 + (size_t)i * P);
+        for (int i = 0; i < N; ++i) {
+            const double *u1 = T1 + (size_t)i * P;
+            for (size_t p = 0; p < P; ++p) wu[p] = WT[p] * u1[p];
+            for (int k = sym ? i : 0; k < N; ++k) {
+                const double *u2 = T2 + (size_t)k * P;
+                double *x = X + ((size_t)i * N + k) * G;
+                for (int g = 0; g < G; ++g) x[g] = 0.0;
+                for (int h = 0; h < H; ++h) {
+                    const size_t o = (size_t)h * G;
+                    for (int g = 0; g < G; ++g) x[g] += wu[o + g] * u2[o + g];
+                }
             }
         }
+        return;
+    }
+    const int Gp = (G + 3) & ~3;
+    const size_t Pp = (size_t)Gp * H;
+    double WT[Pp > 0 ? Pp : 1], wu[Pp > 0 ? Pp : 1], T1[N * Pp > 0 ? N * Pp : 1],
+           T2b[!sym && N * Pp > 0 ? N * Pp : 1];
+    double *T2 = sym ? T1 : T2b;
+    q_transpose_pad(G, H, Gp, W, WT);
+    for (int i = 0; i < N; ++i) q_transpose_pad(G, H, Gp, U1 + (size_t)i * P, T1 + (size_t)i * Pp);
+    if (!sym)
+        for (int i = 0; i < N; ++i) q_transpose_pad(G, H, Gp, U2 + (size_t)i * P, T2 + (size_t)i * Pp);
+    for (int i = 0; i < N; ++i) {
+        const double *u1 = T1 + (size_t)i * Pp;
+        for (size_t p = 0; p < Pp; ++p) wu[p] = WT[p] * u1[p];
+        int k = sym ? i : 0;
+        for (; k + 2 <= N; k += 2)
+            q_xx_rows(G, Gp, H, wu, T2 + (size_t)k * Pp, T2 + (size_t)(k + 1) * Pp,
+                      X + ((size_t)i * N + k) * G, X + ((size_t)i * N + k + 1) * G);
+        if (k < N) q_xx_rows(G, Gp, H, wu, T2 + (size_t)k * Pp, NULL, X + ((size_t)i * N + k) * G, NULL);
     }
 }
 
