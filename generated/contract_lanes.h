@@ -30,6 +30,11 @@ typedef double lane_t __attribute__((vector_size(8 * ENSEMBLE_LANES), aligned(8)
 #define LZERO ((lane_t){0})
 #endif
 
+/* Where a helper below departs from the plain loops it says so; the changes only
+ * remove repeated work (a product shared by the lanes formed once per call, a value
+ * read once per row, a factor shared by two sums) or let two sums proceed side by
+ * side, and never reorder the terms of a sum: the bits are those of contract.h. */
+
 /* x^n, n a small positive integer, by repeated products (pow(x, 2) is x*x exactly) */
 static inline lane_t lane_powi(lane_t x, int n)
 {
@@ -102,33 +107,47 @@ static inline lane_t lane_powi(lane_t x, int n)
         (f_)[l_p] = l_acc; \
     } } while (0)
 
-/* U[i][p] = sum_k Kx[i][k][g] t[k][p]   (trans: Kx[k][i][g]; Kx the 1-D table in xi) */
+/* U[i][p] = sum_k Kx[i][k][g] t[k][p]   (trans: Kx[k][i][g]; Kx the 1-D table in xi).
+ * All h of a row (i, g) at once, each sum in the order of k; the choice of
+ * trans is two strides fixed before the loops. */
 #define q_keep_x(N_, G_, H_, K_, tr_, t_, U_) do { \
     const size_t l_P = (size_t)(G_) * (H_); \
+    const size_t l_si = (tr_) ? (size_t)(G_) : (size_t)(N_) * (G_); \
+    const size_t l_sk = (tr_) ? (size_t)(N_) * (G_) : (size_t)(G_); \
     for (int l_i = 0; l_i < (N_); ++l_i) \
-        for (int l_g = 0; l_g < (G_); ++l_g) \
-            for (int l_h = 0; l_h < (H_); ++l_h) { \
-                const size_t l_p = (size_t)l_g * (H_) + l_h; \
-                lane_t l_acc = LZERO; \
-                for (int l_k = 0; l_k < (N_); ++l_k) \
-                    l_acc += (K_)[((size_t)((tr_) ? l_k * (N_) + l_i : l_i * (N_) + l_k)) * (G_) + l_g] \
-                             * (t_)[(size_t)l_k * l_P + l_p]; \
-                (U_)[(size_t)l_i * l_P + l_p] = l_acc; \
-            } } while (0)
+        for (int l_g = 0; l_g < (G_); ++l_g) { \
+            const double *l_kg = (K_) + (size_t)l_i * l_si + l_g; \
+            lane_t l_acc[(H_) > 0 ? (H_) : 1]; \
+            for (int l_h = 0; l_h < (H_); ++l_h) l_acc[l_h] = LZERO; \
+            for (int l_k = 0; l_k < (N_); ++l_k) { \
+                const double l_kk = l_kg[(size_t)l_k * l_sk]; \
+                const lane_t *l_t = (t_) + (size_t)l_k * l_P + (size_t)l_g * (H_); \
+                for (int l_h = 0; l_h < (H_); ++l_h) l_acc[l_h] += l_kk * l_t[l_h]; \
+            } \
+            lane_t *l_u = (U_) + (size_t)l_i * l_P + (size_t)l_g * (H_); \
+            for (int l_h = 0; l_h < (H_); ++l_h) l_u[l_h] = l_acc[l_h]; \
+        } } while (0)
 
-/* U[i][p] = sum_k Kz[i][k][h] t[k][p]   (trans: Kz[k][i][h]; Kz the 1-D table in zeta) */
+/* U[i][p] = sum_k Kz[i][k][h] t[k][p]   (trans: Kz[k][i][h]; Kz the 1-D table in zeta).
+ * t is an x-form contraction (q_xc: t[k][p] = t[k][g] for every h, as contract.h
+ * assumes): the N values t[k][g] of a row (i, g) are read once; each sum in the
+ * order of k.  The choice of trans is two strides fixed before the loops. */
 #define q_keep_z(N_, G_, H_, K_, tr_, t_, U_) do { \
     const size_t l_P = (size_t)(G_) * (H_); \
+    const size_t l_si = (tr_) ? (size_t)(H_) : (size_t)(N_) * (H_); \
+    const size_t l_sk = (tr_) ? (size_t)(N_) * (H_) : (size_t)(H_); \
+    lane_t l_tg[(N_) > 0 ? (N_) : 1]; \
     for (int l_i = 0; l_i < (N_); ++l_i) \
-        for (int l_g = 0; l_g < (G_); ++l_g) \
+        for (int l_g = 0; l_g < (G_); ++l_g) { \
+            const double *l_ki = (K_) + (size_t)l_i * l_si; \
+            for (int l_k = 0; l_k < (N_); ++l_k) l_tg[l_k] = (t_)[(size_t)l_k * l_P + (size_t)l_g * (H_)]; \
+            lane_t *l_u = (U_) + (size_t)l_i * l_P + (size_t)l_g * (H_); \
             for (int l_h = 0; l_h < (H_); ++l_h) { \
-                const size_t l_p = (size_t)l_g * (H_) + l_h; \
                 lane_t l_acc = LZERO; \
-                for (int l_k = 0; l_k < (N_); ++l_k) \
-                    l_acc += (K_)[((size_t)((tr_) ? l_k * (N_) + l_i : l_i * (N_) + l_k)) * (H_) + l_h] \
-                             * (t_)[(size_t)l_k * l_P + l_p]; \
-                (U_)[(size_t)l_i * l_P + l_p] = l_acc; \
-            } } while (0)
+                for (int l_k = 0; l_k < (N_); ++l_k) l_acc += l_ki[(size_t)l_k * l_sk + l_h] * l_tg[l_k]; \
+                l_u[l_h] = l_acc; \
+            } \
+        } } while (0)
 
 /* sum_p W[p] f[p] g[p] */
 #define q_ss(P_, W_, f_, g_) ({ lane_t l_acc = LZERO; \
@@ -198,41 +217,84 @@ static inline lane_t lane_powi(lane_t x, int n)
         (out_)[l_j] += (c_) * l_acc; \
     } } while (0)
 
-/* X[i][k][h] = sum_g W[p] U1[i][p] U2[k][p]   (N x N x H; sym: k >= i only) */
+/* X[i][k][h] = sum_g W[p] U1[i][p] U2[k][p]   (N x N x H; sym: k >= i only).
+ * Two k at a time: each term is (W U1) U2 (the product of contract.h), W U1 formed
+ * once for the pair; the two sums are independent, each in the order of g. */
 #define q_xz(N_, G_, H_, W_, U1_, U2_, sym_, X_) do { \
     const size_t l_P = (size_t)(G_) * (H_); \
-    for (int l_i = 0; l_i < (N_); ++l_i) \
-        for (int l_k = (sym_) ? l_i : 0; l_k < (N_); ++l_k) { \
+    for (int l_i = 0; l_i < (N_); ++l_i) { \
+        const lane_t *l_u1 = (U1_) + (size_t)l_i * l_P; \
+        int l_k = (sym_) ? l_i : 0; \
+        for (; l_k + 2 <= (N_); l_k += 2) { \
+            const lane_t *l_u2 = (U2_) + (size_t)l_k * l_P, *l_u3 = l_u2 + l_P; \
+            lane_t *l_x = (X_) + ((size_t)l_i * (N_) + l_k) * (H_); \
+            for (int l_h = 0; l_h < (H_); ++l_h) { \
+                lane_t l_a0 = LZERO, l_a1 = LZERO; \
+                for (int l_g = 0; l_g < (G_); ++l_g) { \
+                    const size_t l_p = (size_t)l_g * (H_) + l_h; \
+                    const lane_t l_wu = (W_)[l_p] * l_u1[l_p]; \
+                    l_a0 += l_wu * l_u2[l_p]; l_a1 += l_wu * l_u3[l_p]; \
+                } \
+                l_x[l_h] = l_a0; l_x[(H_) + l_h] = l_a1; \
+            } \
+        } \
+        for (; l_k < (N_); ++l_k) { \
+            const lane_t *l_u2 = (U2_) + (size_t)l_k * l_P; \
             lane_t *l_x = (X_) + ((size_t)l_i * (N_) + l_k) * (H_); \
             for (int l_h = 0; l_h < (H_); ++l_h) { \
                 lane_t l_a = LZERO; \
                 for (int l_g = 0; l_g < (G_); ++l_g) { \
-                    const size_t l_o = (size_t)l_g * (H_); \
-                    l_a += (W_)[l_o + l_h] * (U1_)[(size_t)l_i * l_P + l_o + l_h] * (U2_)[(size_t)l_k * l_P + l_o + l_h]; \
+                    const size_t l_p = (size_t)l_g * (H_) + l_h; \
+                    l_a += (W_)[l_p] * l_u1[l_p] * l_u2[l_p]; \
                 } \
                 l_x[l_h] = l_a; \
             } \
-        } } while (0)
+        } \
+    } } while (0)
 
-/* X[i][k][g] = sum_h W[p] U1[i][p] U2[k][p]   (N x N x G) */
+/* X[i][k][g] = sum_h W[p] U1[i][p] U2[k][p]   (N x N x G; sym: k >= i only).
+ * As q_xz, two k at a time sharing W U1; each sum in the order of h. */
 #define q_xx(N_, G_, H_, W_, U1_, U2_, sym_, X_) do { \
     const size_t l_P = (size_t)(G_) * (H_); \
-    for (int l_i = 0; l_i < (N_); ++l_i) \
-        for (int l_k = (sym_) ? l_i : 0; l_k < (N_); ++l_k) { \
+    for (int l_i = 0; l_i < (N_); ++l_i) { \
+        const lane_t *l_u1 = (U1_) + (size_t)l_i * l_P; \
+        int l_k = (sym_) ? l_i : 0; \
+        for (; l_k + 2 <= (N_); l_k += 2) { \
+            const lane_t *l_u2 = (U2_) + (size_t)l_k * l_P, *l_u3 = l_u2 + l_P; \
+            lane_t *l_x = (X_) + ((size_t)l_i * (N_) + l_k) * (G_); \
+            for (int l_g = 0; l_g < (G_); ++l_g) { \
+                const size_t l_o = (size_t)l_g * (H_); \
+                lane_t l_a0 = LZERO, l_a1 = LZERO; \
+                for (int l_h = 0; l_h < (H_); ++l_h) { \
+                    const lane_t l_wu = (W_)[l_o + l_h] * l_u1[l_o + l_h]; \
+                    l_a0 += l_wu * l_u2[l_o + l_h]; l_a1 += l_wu * l_u3[l_o + l_h]; \
+                } \
+                l_x[l_g] = l_a0; l_x[(G_) + l_g] = l_a1; \
+            } \
+        } \
+        for (; l_k < (N_); ++l_k) { \
+            const lane_t *l_u2 = (U2_) + (size_t)l_k * l_P; \
             lane_t *l_x = (X_) + ((size_t)l_i * (N_) + l_k) * (G_); \
             for (int l_g = 0; l_g < (G_); ++l_g) { \
                 const size_t l_o = (size_t)l_g * (H_); \
                 lane_t l_acc = LZERO; \
-                for (int l_h = 0; l_h < (H_); ++l_h) \
-                    l_acc += (W_)[l_o + l_h] * (U1_)[(size_t)l_i * l_P + l_o + l_h] * (U2_)[(size_t)l_k * l_P + l_o + l_h]; \
+                for (int l_h = 0; l_h < (H_); ++l_h) l_acc += (W_)[l_o + l_h] * l_u1[l_o + l_h] * l_u2[l_o + l_h]; \
                 l_x[l_g] = l_acc; \
             } \
-        } } while (0)
+        } \
+    } } while (0)
 
-/* M[(r,s)][(r',s')] += c sum_h X[r][r'][h] Z_h[s][s'] (contract.h: q_kronz; with a, b the
- * terms are (c X[r][r'][h]) (a[s][h] b[s'][h]), summed in the order of h) */
+/* M[(r,s)][(r',s')] += c sum_h X[r][r'][h] Z_h[s][s'] (contract.h: q_kronz).  With a, b the
+ * terms are (c X[r][r'][h]) (a[s][h] b[s'][h]), summed in the order of h; the products
+ * Zs[s][s'][h] = a[s][h] b[s'][h] (shared by the lanes) are formed once per call. */
 #define q_kronz(Nx_, Ny_, H_, c_, X_, a_, b_, Z_, zt_, sym_, M_, ld_) do { \
     lane_t l_xa[(H_) > 0 ? (H_) : 1]; \
+    double l_Zs[(Ny_) * (Ny_) * (H_) > 0 ? (Ny_) * (Ny_) * (H_) : 1]; \
+    if (a_) \
+        for (int l_s = 0; l_s < (Ny_); ++l_s) \
+            for (int l_ss = 0; l_ss < (Ny_); ++l_ss) \
+                for (int l_h = 0; l_h < (H_); ++l_h) \
+                    l_Zs[((size_t)l_s * (Ny_) + l_ss) * (H_) + l_h] = (a_)[(size_t)l_s * (H_) + l_h] * (b_)[(size_t)l_ss * (H_) + l_h]; \
     for (int l_r = 0; l_r < (Nx_); ++l_r) \
         for (int l_rr = (sym_) ? l_r : 0; l_rr < (Nx_); ++l_rr) { \
             const lane_t *l_x = (X_) + ((size_t)l_r * (Nx_) + l_rr) * (H_); \
@@ -242,8 +304,8 @@ static inline lane_t lane_powi(lane_t x, int n)
                 for (int l_ss = 0; l_ss < (Ny_); ++l_ss) { \
                     lane_t l_acc = LZERO; \
                     if (a_) { \
-                        for (int l_h = 0; l_h < (H_); ++l_h) \
-                            l_acc += l_xa[l_h] * ((a_)[(size_t)l_s * (H_) + l_h] * (b_)[(size_t)l_ss * (H_) + l_h]); \
+                        const double *l_z = l_Zs + ((size_t)l_s * (Ny_) + l_ss) * (H_); \
+                        for (int l_h = 0; l_h < (H_); ++l_h) l_acc += l_xa[l_h] * l_z[l_h]; \
                     } else { \
                         const size_t l_z = (size_t)((zt_) ? l_ss * (Ny_) + l_s : l_s * (Ny_) + l_ss) * (H_); \
                         for (int l_h = 0; l_h < (H_); ++l_h) l_acc += l_x[l_h] * (Z_)[l_z + l_h]; \
@@ -255,10 +317,17 @@ static inline lane_t lane_powi(lane_t x, int n)
             } \
         } } while (0)
 
-/* M[(r,s)][(r',s')] += c sum_g Y_g[r][r'] X[s][s'][g] (contract.h: q_kronx; with a, b the
- * terms are (c X[s][s'][g]) (a[r][g] b[r'][g]), summed in the order of g) */
+/* M[(r,s)][(r',s')] += c sum_g Y_g[r][r'] X[s][s'][g] (contract.h: q_kronx).  With a, b the
+ * terms are (c X[s][s'][g]) (a[r][g] b[r'][g]), summed in the order of g; as q_kronz,
+ * the products Yr[r][r'][g] = a[r][g] b[r'][g] are formed once per call. */
 #define q_kronx(Nx_, Ny_, G_, c_, X_, a_, b_, Y_, yt_, sym_, M_, ld_) do { \
     lane_t l_xs[(G_) > 0 ? (G_) : 1]; \
+    double l_Yr[(Nx_) * (Nx_) * (G_) > 0 ? (Nx_) * (Nx_) * (G_) : 1]; \
+    if (a_) \
+        for (int l_r = 0; l_r < (Nx_); ++l_r) \
+            for (int l_rr = 0; l_rr < (Nx_); ++l_rr) \
+                for (int l_g = 0; l_g < (G_); ++l_g) \
+                    l_Yr[((size_t)l_r * (Nx_) + l_rr) * (G_) + l_g] = (a_)[(size_t)l_r * (G_) + l_g] * (b_)[(size_t)l_rr * (G_) + l_g]; \
     for (int l_s = 0; l_s < (Ny_); ++l_s) \
         for (int l_ss = (sym_) ? l_s : 0; l_ss < (Ny_); ++l_ss) { \
             const lane_t *l_x = (X_) + ((size_t)l_s * (Ny_) + l_ss) * (G_); \
@@ -268,8 +337,8 @@ static inline lane_t lane_powi(lane_t x, int n)
                 for (int l_rr = 0; l_rr < (Nx_); ++l_rr) { \
                     lane_t l_acc = LZERO; \
                     if (a_) { \
-                        for (int l_g = 0; l_g < (G_); ++l_g) \
-                            l_acc += l_xs[l_g] * ((a_)[(size_t)l_r * (G_) + l_g] * (b_)[(size_t)l_rr * (G_) + l_g]); \
+                        const double *l_y = l_Yr + ((size_t)l_r * (Nx_) + l_rr) * (G_); \
+                        for (int l_g = 0; l_g < (G_); ++l_g) l_acc += l_xs[l_g] * l_y[l_g]; \
                     } else { \
                         const size_t l_y = (size_t)((yt_) ? l_rr * (Nx_) + l_r : l_r * (Nx_) + l_rr) * (G_); \
                         for (int l_g = 0; l_g < (G_); ++l_g) l_acc += l_x[l_g] * (Y_)[l_y + l_g]; \
