@@ -19,6 +19,8 @@ import time
 import uuid
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 #: seconds from the signal to the command's exit (the workers are killed, not waited for)
 EXIT_WITHIN = 3.0
@@ -168,3 +170,34 @@ def test_ctrl_c_during_the_runs_of_cost_keeps_what_finished(tmp_path):
     assert any(n.startswith("stopped by SIGINT after") for n in ladder["notes"])
     assert ladder["kernels"]["kernels"] >= 4
     assert cmd.left_behind() == []
+
+
+def test_a_late_second_stop_signal_changes_nothing():
+    """A command that is ending because of a stop (here counted by a flag, as the
+    studies count it) ignores a later one: it neither interrupts the cleanup (no
+    second ``Interrupted``, whose line would say nothing was computed) nor, once the
+    command's block is left, becomes a ``KeyboardInterrupt`` at the exit (a cold CI
+    run ended with -2 instead of 130 when the second Ctrl-C came late)."""
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signal handlers are installed from the main thread only")
+    from runtime.plumbing.signals import Interrupted, StopFlag, raise_on_stop, stop_requests
+    before = signal.getsignal(signal.SIGINT)
+    try:
+        with raise_on_stop():
+            with stop_requests(StopFlag()) as flag:
+                signal.raise_signal(signal.SIGINT)
+            assert flag and flag.signum == signal.SIGINT
+            signal.raise_signal(signal.SIGINT)                # ignored: no Interrupted here
+        assert signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+        signal.raise_signal(signal.SIGINT)                    # after the block: no KeyboardInterrupt
+    finally:
+        signal.signal(signal.SIGINT, before)
+    # without a stop the block restores the handlers it found, and its first stop raises
+    with pytest.raises(Interrupted):
+        with raise_on_stop():
+            assert signal.getsignal(signal.SIGINT) != before
+            signal.raise_signal(signal.SIGINT)
+    signal.signal(signal.SIGINT, before)
+    with raise_on_stop():
+        pass
+    assert signal.getsignal(signal.SIGINT) == before

@@ -11,6 +11,11 @@ SIGINT, SIGTERM and SIGHUP are handled alike, in two ways:
   loading), so that ``finally`` blocks clean up and the command ends with one
   line and the conventional exit status ``128 + signal number``.
 
+Once a stop signal has reached the command (either way), the command is ending
+because of it: later ones (a second Ctrl-C) are ignored outside the blocks
+that count them, and after the command's block too, so that they can neither
+interrupt its cleanup nor turn the exit into a ``KeyboardInterrupt``.
+
 Both only act in the main thread; elsewhere (a worker thread) the blocks run
 unchanged.
 """
@@ -64,6 +69,8 @@ class StopFlag:
         self.count += 1
         if self.signum is None:
             self.signum = int(signum)
+        if _command is not None:
+            _command.stopped = True
 
     @property
     def name(self) -> str:
@@ -90,19 +97,40 @@ def stop_requests(flag: StopFlag | None = None):
             signal.signal(s, h)
 
 
+class _Command:
+    """The :func:`raise_on_stop` block running in the main thread: ``stopped`` once a
+    stop signal has reached it (raised, or counted by a :class:`StopFlag` inside)."""
+
+    def __init__(self):
+        self.stopped = False
+
+
+#: The innermost :func:`raise_on_stop` block of the main thread, if any.
+_command: _Command | None = None
+
+
 @contextlib.contextmanager
 def raise_on_stop():
-    """Within the block, a stop signal raises :class:`Interrupted`."""
+    """Within the block, the first stop signal raises :class:`Interrupted`; once one
+    has arrived, the later ones are ignored, within the block and after it (the
+    previous handlers come back only when no stop arrived)."""
+    global _command
     if not _main_thread():
         yield
         return
+    command, outer = _Command(), _command
 
     def handler(signum, frame):
+        if command.stopped:               # the command is already ending because of a stop
+            return
+        command.stopped = True
         raise Interrupted(signum)
 
     old = {s: signal.signal(s, handler) for s in STOP_SIGNALS}
+    _command = command
     try:
         yield
     finally:
+        _command = outer
         for s, h in old.items():
-            signal.signal(s, h)
+            signal.signal(s, signal.SIG_IGN if command.stopped else h)
