@@ -266,9 +266,13 @@ def markdown(res: dict) -> str:
             f"at {min(eff):.1f}-{max(eff):.1f} % of the FMA peak: its loops run over the Gauss points of one "
             "direction (tens) and the modes of one direction (a few), so the vector units are mostly partly "
             "filled and the many small steps are latency-bound. Most of the operations are the fields at the "
-            "points (the `q` and `qd` contractions of `HX`, `HY`, `psi`); the visible next steps are to contract "
-            "`q` and `qd` in one pass over each table (two right-hand sides per load), to use the symmetry of "
-            "`hx_rr'` in the keeps, and, at small J, to pack the per-point arrays to full vector widths.",
+            "points (the `q` and `qd` contractions of `HX`, `HY`, `psi`). From 8 Gauss points on, their sums run "
+            "side by side in registers, and the Kronecker sums make one pass per block over an outer-product "
+            "table formed once per call; what is left at 5x7 and above is bound by loads, stores and the "
+            "scattered writes into M (the Kronecker sums with their writes about a quarter of the kernel, the "
+            "keeps about a tenth) more than by multiply-adds. Contracting `q` and `qd` in one pass over each "
+            "table was tried and was not faster once the tables fit in the L1 cache; the symmetry of `hx_rr'` "
+            "in the keeps is not used yet.",
             "* **foac**: only dense arrays, fused per contraction pattern and power of Omega into one matrix "
             "each at model build (the stiffness `K_B + Omega^2 (C - M)` is two matrix-vector products); the "
             "modal mass block is constant and factored once, so the solve is a block elimination on the hub "

@@ -1,6 +1,8 @@
 """Sweeps on Dask: a 32-point time-domain sweep on 2 workers against 1, and the
-scheduling + result-writing overhead per point against the same points computed
-and written one after the other in one process (the work a sweep distributes).
+scheduling + result-transport overhead per point against the same points computed
+and written batch after batch in one process, as a sweep's worker computes them
+(the ensemble integrator, the sweep's batch size and lanes: the work a sweep
+distributes).
 
 Points: the paper's torque pulse (hoc, 3 x 4 modes, T_END s simulated, about 1 s
 each) at 32 torque amplitudes.  Both clusters are started before the clock runs
@@ -44,13 +46,17 @@ def _sweep_scene():
 
 
 def _compute_and_write(points, out: Path) -> float:
-    """Points computed and written one after the other, in this process: wall seconds."""
+    """Points computed and written one batch after the other, in this process, as a
+    sweep's worker computes them (``ENSEMBLE_POINTS`` to a batch, each batch in the
+    ensemble integrator with ``ENSEMBLE_LANES`` lanes): wall seconds."""
+    from runtime.studies.sweep import ENSEMBLE_LANES, ENSEMBLE_POINTS
+    from runtime.transient.ensemble import simulate_many
     from runtime.transient.output import result_files, write_files
-    from runtime.transient.simulate import simulate
     t0 = time.perf_counter()
-    for p in points:
-        res = simulate(p.scene)
-        write_files(result_files(res, csv=False, plots=False), out / p.id)
+    for b in range(0, len(points), ENSEMBLE_POINTS):
+        batch = points[b:b + ENSEMBLE_POINTS]
+        for p, res in zip(batch, simulate_many([p.scene for p in batch], lanes=ENSEMBLE_LANES)):
+            write_files(result_files(res, csv=False, plots=False), out / p.id)
     return time.perf_counter() - t0
 
 
@@ -148,7 +154,8 @@ def markdown(res: dict) -> str:
     overhead = (m["dask1"] - m["direct"]) / n
     ceiling = m["pool1"] / m["pool2"]
     speedup = m["dask1"] / m["dask2"]
-    rows = [["points computed and written one after the other, in one process (the work itself)",
+    rows = [["points computed and written in batches of 8 in the ensemble integrator, in one process, "
+             "as a sweep's worker computes them (the work itself)",
              f"{m['direct']:.2f}", f"{per_point:.3f}", ""],
             ["1 worker process, all points as one task (no scheduler)", f"{m['pool1']:.2f}",
              f"{m['pool1'] / n:.3f}", f"{m['direct'] / m['pool1']:.2f}x"],
@@ -167,7 +174,7 @@ def markdown(res: dict) -> str:
            f"- 2 Dask workers against 1: **{speedup:.2f}x** (target >= 1.8x).",
            f"- the ceiling on this machine, two independent processes against one: **{ceiling:.2f}x**; the "
            f"2-worker sweep reaches {100 * speedup / ceiling:.0f} % of it.",
-           f"- scheduling + result-writing overhead of the sweep: **{overhead * 1e3:.1f} ms per point**, "
+           f"- scheduling + result-transport overhead of the sweep: **{overhead * 1e3:.1f} ms per point**, "
            f"{overhead / per_point:.1%} of a {per_point:.2f} s point (target <= 5 %).", ""]
     return "\n".join(out)
 
