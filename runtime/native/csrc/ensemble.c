@@ -305,10 +305,7 @@ static double error_estimate(int n, double h, const double *y, const double *yne
         sum5 += e5 * e5;
         sum3 += e3 * e3;
     }
-    double deno = sum5 + 0.01 * sum3;
-    if (deno <= 0.0)
-        deno = 1.0;
-    return fabs(h) * sum5 * sqrt(1.0 / (n * deno));
+    return error_dop853_norm(n, h, sum5, sum3);
 }
 
 static void request(lane *L, int phase, double ts, const double *in, double *out)

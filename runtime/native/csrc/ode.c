@@ -371,6 +371,16 @@ static double error_dopri5(int n, double h, const double *y,
     return sqrt(sum / n);
 }
 
+/* The last step of error_dop853 below, from its two sums of squares; shared with
+ * the ensemble driver (ensemble.c), which forms the sums four components at a time. */
+static double error_dop853_norm(int n, double h, double sum5, double sum3)
+{
+    double deno = sum5 + 0.01 * sum3;
+    if (deno <= 0.0)
+        deno = 1.0;
+    return fabs(h) * sum5 * sqrt(1.0 / (n * deno));
+}
+
 /* DOP853 error norm: the 5th-order estimate err5 corrected with the
  * 3rd-order estimate err3 as in Hairer's dop853.f [HNW II.5]:
  *   err = |h| * ||err5||^2 / sqrt(n * (||err5||^2 + 0.01 ||err3||^2)),
@@ -395,10 +405,7 @@ static double error_dop853(int n, double h, const double *y,
         sum5 += e5 * e5;
         sum3 += e3 * e3;
     }
-    double deno = sum5 + 0.01 * sum3;
-    if (deno <= 0.0)
-        deno = 1.0;
-    return fabs(h) * sum5 * sqrt(1.0 / (n * deno));
+    return error_dop853_norm(n, h, sum5, sum3);
 }
 
 /* Coefficients rc[1..n_dense-1] of the continuous extension on the step
