@@ -41,7 +41,8 @@ def _sweep_scene():
     d = {"scene": {"name": "bench_sweep", "kind": "sweep"},
          "sweep": {"base": str(ROOT / "scenes" / "torque5_hoc.toml"),
                    "axis": [{"field": "motion.tau0", "range": {"start": 1.0, "stop": 8.75, "num": N_POINTS}}]},
-         "output": {"plots": False}}
+         "output": {"plots": False, "point_csv": False}}
+    # the sweep writes what the direct loop writes (no plots, no CSV): the same work both ways
     return sweep_from_dict(d, changes={"time.t_end": T_END, "output.plots": False})
 
 
